@@ -1,0 +1,28 @@
+"""Exception types raised by :mod:`mccb`.
+
+Every error caused by the caller's input is a :class:`InvalidInputError`, which
+is also a :class:`ValueError`, so ``except ValueError`` keeps working for users
+who do not want to depend on the mccb types.
+"""
+
+from __future__ import annotations
+
+
+class MCCBError(Exception):
+    """Base class for every exception raised on purpose by mccb."""
+
+
+class InvalidInputError(MCCBError, ValueError):
+    """The caller passed data or parameters that cannot be used as given."""
+
+
+class NotFittedError(MCCBError, ValueError, AttributeError):
+    """A method that needs a fitted model was called before :meth:`MCCB.fit`."""
+
+
+class InfeasibleProblemError(MCCBError, ValueError):
+    """The reproduction problem has no solution under the given constraints."""
+
+
+class ModelFileError(MCCBError, ValueError):
+    """A saved model file is missing, corrupt, truncated or not an mccb model."""

@@ -1,0 +1,1 @@
+"""sim: validate Cartesian reproductions on a Franka Panda in headless MuJoCo."""
