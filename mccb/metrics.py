@@ -1,0 +1,416 @@
+r"""Similarity metrics between trajectories.
+
+The four metrics of Ravichandar et al. (ICRA 2019, Sec. IV) compare a
+reproduction :math:`X` with a demonstration :math:`Y`, both given as arrays of
+shape ``(T, n)``: one row per time step, one column per spatial dimension.
+
+* :func:`sse` -- sum of squared errors; needs equal lengths, penalises spatial
+  *and* temporal misalignment (kinematic metric).
+* :func:`sea` -- swept error area (Khansari-Zadeh & Billard, 2014); 2-D only,
+  equal lengths, kinematic metric.
+* :func:`dtwd` -- dynamic time warping distance; lengths may differ, ignores
+  timing (geometric metric, aggregate).
+* :func:`frechet` -- discrete Fréchet distance; lengths may differ, ignores
+  timing (geometric metric, worst case).
+
+:func:`dtw_path` exposes the optimal warping path of :func:`dtwd`, which is
+what time-aligning demonstrations needs.
+
+Every function validates its inputs and raises
+:class:`mccb.exceptions.InvalidInputError` (a :class:`ValueError`) for
+non-finite values, wrong number of array dimensions, mismatched spatial
+dimension, too few samples or (for :func:`sse` and :func:`sea`) unequal
+lengths.
+
+The dynamic programmes of :func:`dtwd`, :func:`dtw_path` and :func:`frechet`
+are vectorised along anti-diagonals of the ``(T_X, T_Y)`` grid: every cell on
+the anti-diagonal :math:`i + j = k` depends only on the anti-diagonals
+:math:`k - 1` and :math:`k - 2`, so each one is computed in a single NumPy
+expression and the Python loop runs :math:`T_X + T_Y - 1` times instead of
+:math:`T_X T_Y` times.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.distance import cdist
+
+from mccb.exceptions import InvalidInputError
+
+__all__ = ["dtw_path", "dtwd", "frechet", "sea", "sse"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+# ---------------------------------------------------------------------------
+# Input validation
+# ---------------------------------------------------------------------------
+def _check_trajectory(X: ArrayLike, name: str, min_samples: int) -> FloatArray:
+    """Return ``X`` as a finite float64 array of shape ``(T, n)``.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``X`` is not numeric, not 2-D, has no column, has fewer than
+        ``min_samples`` rows, or holds NaN or inf.
+    """
+    try:
+        arr = np.asarray(X)
+    except Exception as exc:  # ragged nested sequences, exotic objects
+        raise InvalidInputError(f"{name} cannot be converted to an array: {exc}") from exc
+    if arr.dtype.kind not in "biuf":
+        raise InvalidInputError(
+            f"{name} must hold real numbers, got an array of dtype {arr.dtype}."
+        )
+    if arr.ndim != 2:
+        hint = " (for a 1-D signal use X.reshape(-1, 1))" if arr.ndim == 1 else ""
+        raise InvalidInputError(
+            f"{name} must be a 2-D array of shape (T, n), got ndim={arr.ndim} "
+            f"with shape {arr.shape}{hint}."
+        )
+    if arr.shape[1] < 1:
+        raise InvalidInputError(f"{name} must have at least one column, got shape {arr.shape}.")
+    if arr.shape[0] < min_samples:
+        raise InvalidInputError(
+            f"{name} must have at least {min_samples} sample(s) (rows), got {arr.shape[0]}."
+        )
+    arr = arr.astype(np.float64, copy=False)
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} contains NaN or infinite values.")
+    return arr
+
+
+def _check_pair(
+    X: ArrayLike,
+    Y: ArrayLike,
+    *,
+    min_samples: int = 1,
+    same_length: bool = False,
+    metric: str,
+) -> tuple[FloatArray, FloatArray]:
+    """Validate two trajectories that are compared with each other."""
+    Xa = _check_trajectory(X, "X", min_samples)
+    Ya = _check_trajectory(Y, "Y", min_samples)
+    if Xa.shape[1] != Ya.shape[1]:
+        raise InvalidInputError(
+            f"X and Y must have the same spatial dimension, got X with {Xa.shape[1]} "
+            f"and Y with {Ya.shape[1]} columns."
+        )
+    if same_length and Xa.shape[0] != Ya.shape[0]:
+        raise InvalidInputError(
+            f"{metric} needs X and Y of the same length, got {Xa.shape[0]} and "
+            f"{Ya.shape[0]} samples; resample them first or use dtwd/frechet."
+        )
+    return Xa, Ya
+
+
+# ---------------------------------------------------------------------------
+# Time-aligned metrics
+# ---------------------------------------------------------------------------
+def sse(X: ArrayLike, Y: ArrayLike) -> float:
+    r"""Sum of squared errors between two time-aligned trajectories.
+
+    .. math::
+
+        \mathrm{SSE}(X, Y) = \sum_{t=1}^{T} \lVert X(t) - Y(t) \rVert_2^2
+
+    Parameters
+    ----------
+    X, Y : array-like of shape (T, n)
+        Trajectories sampled at the same ``T`` time steps.
+
+    Returns
+    -------
+    float
+        The SSE, in squared units of the positions.
+
+    Raises
+    ------
+    InvalidInputError
+        If the inputs are not finite 2-D arrays of equal shape with ``T >= 1``.
+    """
+    Xa, Ya = _check_pair(X, Y, same_length=True, metric="sse")
+    return float(np.sum((Xa - Ya) ** 2))
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """z-component of the cross product of stacked 2-D vectors (last axis)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _quad_areas(P0: FloatArray, P1: FloatArray, P2: FloatArray, P3: FloatArray) -> FloatArray:
+    r"""Unsigned areas of the quadrilaterals ``P0 P1 P2 P3`` (rows are quads).
+
+    A simple quadrilateral (convex or not) has the shoelace area
+    :math:`\tfrac12 |(P_2 - P_0) \times (P_3 - P_1)|`.  A self-intersecting
+    one (a "bow-tie") is split at the crossing point :math:`Q` of its two
+    crossing edges into two triangles whose *unsigned* areas are added; the
+    shoelace formula would instead return the difference of the two (the two
+    loops have opposite orientation).  The edges that can cross are the
+    opposite pairs ``(P0P1, P2P3)`` and ``(P1P2, P3P0)``; a crossing is proper
+    when each segment strictly separates the end points of the other.
+    """
+    area = 0.5 * np.abs(_cross(P2 - P0, P3 - P1))
+
+    def orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+        return np.sign(_cross(b - a, c - a))
+
+    def proper_crossing(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> NDArray[np.bool_]:
+        # segments ab and cd cross at a single interior point
+        return (orient(a, b, c) * orient(a, b, d) < 0) & (orient(c, d, a) * orient(c, d, b) < 0)
+
+    def intersection(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> FloatArray:
+        # a + s (b - a) = c + u (d - c)  =>  s = ((c - a) x (d - c)) / ((b - a) x (d - c))
+        r, q = b - a, d - c
+        s = _cross(c - a, q) / _cross(r, q)
+        return a + s[:, None] * r
+
+    def tri(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+        return 0.5 * np.abs(_cross(b - a, c - a))
+
+    # Case 1: edges P0P1 and P2P3 cross at Q -> loops P0 Q P3 and Q P1 P2.
+    m = proper_crossing(P0, P1, P2, P3)
+    if np.any(m):
+        a, b, c, d = P0[m], P1[m], P2[m], P3[m]
+        Q = intersection(a, b, c, d)
+        area[m] = tri(a, Q, d) + tri(Q, b, c)
+    # Case 2: edges P1P2 and P3P0 cross at Q -> loops P0 P1 Q and Q P2 P3.
+    m = proper_crossing(P1, P2, P3, P0)
+    if np.any(m):
+        a, b, c, d = P0[m], P1[m], P2[m], P3[m]
+        Q = intersection(b, c, d, a)
+        area[m] = tri(a, b, Q) + tri(Q, c, d)
+    return area
+
+
+def sea(X: ArrayLike, Y: ArrayLike) -> float:
+    r"""Swept error area between two time-aligned planar trajectories.
+
+    Following Khansari-Zadeh & Billard (2014, "Learning control Lyapunov
+    function to ensure stability of dynamical system-based robot reaching
+    motions", Robot. Auton. Syst.), the swept error area is the sum of the
+    areas of the quadrilaterals spanned by consecutive samples:
+
+    .. math::
+
+        \mathrm{SEA}(X, Y) = \sum_{t=1}^{T-1}
+            \mathcal{A}\big(X(t),\, X(t+1),\, Y(t+1),\, Y(t)\big)
+
+    where :math:`\mathcal{A}` is the area of the polygon with these vertices
+    in this order.  For a simple quadrilateral :math:`\mathcal{A}` is the
+    shoelace area
+
+    .. math::
+
+        \mathcal{A}(P_0, P_1, P_2, P_3) =
+            \tfrac12 \big| (P_2 - P_0) \times (P_3 - P_1) \big| .
+
+    **Self-intersecting quadrilaterals.**  When the two trajectories cross
+    between ``t`` and ``t + 1`` (edge :math:`X(t)X(t+1)` crosses
+    :math:`Y(t+1)Y(t)`), or move in opposite directions so that the connecting
+    edges :math:`X(t+1)Y(t+1)` and :math:`Y(t)X(t)` cross, the quadrilateral
+    is a bow-tie.  It is split at the crossing point :math:`Q` into its two
+    triangles and their *unsigned* areas are added, e.g. for the first case
+    :math:`\mathcal{A} = |\triangle X(t)\,Q\,Y(t)| + |\triangle Q\,X(t+1)\,Y(t+1)|`.
+    The area is therefore never reduced by a signed cancellation, and it is
+    zero only when the two swept segments coincide.
+
+    Parameters
+    ----------
+    X, Y : array-like of shape (T, 2)
+        Planar trajectories sampled at the same ``T >= 2`` time steps.
+
+    Returns
+    -------
+    float
+        The SEA, in squared units of the positions.
+
+    Raises
+    ------
+    InvalidInputError
+        If the inputs are not finite ``(T, 2)`` arrays of equal length with
+        ``T >= 2``.
+    """
+    Xa, Ya = _check_pair(X, Y, min_samples=2, same_length=True, metric="sea")
+    if Xa.shape[1] != 2:
+        raise InvalidInputError(
+            f"sea is defined for 2-D (planar) trajectories only, got {Xa.shape[1]} columns."
+        )
+    return float(np.sum(_quad_areas(Xa[:-1], Xa[1:], Ya[1:], Ya[:-1])))
+
+
+# ---------------------------------------------------------------------------
+# Warping metrics (anti-diagonal dynamic programming)
+# ---------------------------------------------------------------------------
+def _accumulate(C: FloatArray, combine: Callable[[FloatArray, FloatArray], FloatArray]) -> FloatArray:
+    r"""Fill the padded accumulated-cost table of a DTW-like recursion.
+
+    Returns ``D`` of shape ``(n + 1, m + 1)`` with ``D[0, 0] = 0``, the rest of
+    row 0 and column 0 equal to ``+inf``, and for ``i, j >= 1``
+
+    .. math::
+
+        D_{i,j} = \mathrm{combine}\big(C_{i-1,j-1},
+                  \min(D_{i-1,j},\, D_{i,j-1},\, D_{i-1,j-1})\big).
+
+    The table is filled one anti-diagonal ``i + j = k`` at a time.
+    """
+    n, m = C.shape
+    D = np.full((n + 1, m + 1), np.inf)
+    D[0, 0] = 0.0
+    for k in range(n + m - 1):  # k = i + j on the unpadded grid
+        i = np.arange(max(0, k - m + 1), min(k, n - 1) + 1)
+        j = k - i
+        best = np.minimum(np.minimum(D[i, j + 1], D[i + 1, j]), D[i, j])
+        D[i + 1, j + 1] = combine(C[i, j], best)
+    return D
+
+
+def _dtw_table(X: ArrayLike, Y: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Validated local-cost matrix and padded accumulated DTW table."""
+    Xa, Ya = _check_pair(X, Y, metric="dtw")
+    C = cdist(Xa, Ya, metric="euclidean")
+    return C, _accumulate(C, np.add)
+
+
+def dtw_path(X: ArrayLike, Y: ArrayLike) -> tuple[IntArray, float]:
+    r"""Optimal dynamic time warping path and distance.
+
+    The local cost is the Euclidean distance
+    :math:`c(i, j) = \lVert X_i - Y_j \rVert_2` (not squared), and the
+    accumulated cost follows the classic symmetric recursion (Sakoe & Chiba,
+    1978; Senin, 2008) with steps ``(1, 0)``, ``(0, 1)`` and ``(1, 1)``:
+
+    .. math::
+
+        D(i, j) = c(i, j) + \min\{D(i-1, j),\ D(i, j-1),\ D(i-1, j-1)\},
+        \qquad D(0, 0) = c(0, 0),
+
+    with :math:`D = +\infty` outside the grid.  The DTW distance is
+    :math:`D(T_X - 1, T_Y - 1)`, i.e. the sum of the local costs along the
+    optimal path, without any normalisation by the path length.
+
+    The path is recovered by backtracking from the last cell, moving each time
+    to the predecessor with the smallest accumulated cost; ties are broken in
+    favour of the diagonal step, then ``(i-1, j)``, then ``(i, j-1)``.
+
+    Parameters
+    ----------
+    X : array-like of shape (T_X, n)
+    Y : array-like of shape (T_Y, n)
+        Trajectories with the same spatial dimension ``n``; the lengths may
+        differ.
+
+    Returns
+    -------
+    path : ndarray of shape (L, 2), dtype intp
+        Index pairs ``(i, j)`` matching ``X[i]`` with ``Y[j]``, starting at
+        ``(0, 0)`` and ending at ``(T_X - 1, T_Y - 1)``.  Both columns are
+        non-decreasing and consecutive rows differ by one of the three steps,
+        so ``max(T_X, T_Y) <= L <= T_X + T_Y - 1``.  ``X[path[:, 0]]`` and
+        ``Y[path[:, 1]]`` are the two trajectories aligned in time.
+    distance : float
+        The DTW distance, equal to ``dtwd(X, Y)`` and to
+        ``sum(norm(X[path[:, 0]] - Y[path[:, 1]], axis=1))``.
+
+    Raises
+    ------
+    InvalidInputError
+        If the inputs are not finite 2-D arrays with the same number of
+        columns and at least one sample each.
+    """
+    _, D = _dtw_table(X, Y)
+    n, m = D.shape[0] - 1, D.shape[1] - 1
+    i, j = n, m  # padded indices of the current cell
+    steps = [(i - 1, j - 1)]
+    while i > 1 or j > 1:
+        # diagonal first so that it wins ties (argmin returns the first minimum)
+        candidates = (D[i - 1, j - 1], D[i - 1, j], D[i, j - 1])
+        move = int(np.argmin(candidates))
+        if move == 0:
+            i, j = i - 1, j - 1
+        elif move == 1:
+            i -= 1
+        else:
+            j -= 1
+        steps.append((i - 1, j - 1))
+    path = np.asarray(steps[::-1], dtype=np.intp)
+    return path, float(D[n, m])
+
+
+def dtwd(X: ArrayLike, Y: ArrayLike) -> float:
+    r"""Dynamic time warping distance with Euclidean local cost.
+
+    .. math::
+
+        \mathrm{DTWD}(X, Y) = \min_{\pi} \sum_{(i, j) \in \pi}
+            \lVert X_i - Y_j \rVert_2
+
+    over all warping paths :math:`\pi` from ``(0, 0)`` to
+    ``(T_X - 1, T_Y - 1)`` with steps ``(1, 0)``, ``(0, 1)``, ``(1, 1)``.
+    See :func:`dtw_path` for the recursion and for the path itself.  This is
+    the same quantity as ``similaritymeasures.dtw(X, Y)[0]`` with its default
+    ``metric="euclidean"``.
+
+    Parameters
+    ----------
+    X : array-like of shape (T_X, n)
+    Y : array-like of shape (T_Y, n)
+        Trajectories with the same spatial dimension; lengths may differ.
+
+    Returns
+    -------
+    float
+        The DTW distance, in units of the positions.
+
+    Raises
+    ------
+    InvalidInputError
+        If the inputs are not finite 2-D arrays with the same number of
+        columns and at least one sample each.
+    """
+    _, D = _dtw_table(X, Y)
+    return float(D[-1, -1])
+
+
+def frechet(X: ArrayLike, Y: ArrayLike) -> float:
+    r"""Discrete Fréchet distance (Eiter & Mannila, 1994).
+
+    The coupling distance of the best monotone coupling of the two point
+    sequences, computed by the recursion
+
+    .. math::
+
+        F(i, j) = \max\Big\{ \lVert X_i - Y_j \rVert_2,\
+                  \min\{F(i-1, j),\ F(i, j-1),\ F(i-1, j-1)\} \Big\},
+        \qquad F(0, 0) = \lVert X_0 - Y_0 \rVert_2,
+
+    with :math:`F = +\infty` outside the grid; the distance is
+    :math:`F(T_X - 1, T_Y - 1)`, i.e.
+    :math:`\min_\pi \max_{(i,j) \in \pi} \lVert X_i - Y_j \rVert_2` over the
+    same warping paths as DTW.
+
+    Parameters
+    ----------
+    X : array-like of shape (T_X, n)
+    Y : array-like of shape (T_Y, n)
+        Trajectories with the same spatial dimension; lengths may differ.
+
+    Returns
+    -------
+    float
+        The discrete Fréchet distance, in units of the positions.
+
+    Raises
+    ------
+    InvalidInputError
+        If the inputs are not finite 2-D arrays with the same number of
+        columns and at least one sample each.
+    """
+    Xa, Ya = _check_pair(X, Y, metric="frechet")
+    C = cdist(Xa, Ya, metric="euclidean")
+    return float(_accumulate(C, np.maximum)[-1, -1])
