@@ -1,0 +1,362 @@
+"""The MCCB estimator: encode, balance, reproduce (Section III).
+
+Example
+-------
+>>> import numpy as np, mccb
+>>> t = np.linspace(0, 1, 60)
+>>> demos = [np.c_[t, np.sin(np.pi * t) * (1 + 0.1 * j)] for j in range(4)]
+>>> D = mccb.preprocess(demos, n_nodes=60)
+>>> model = mccb.MCCB(n_components=4).fit(D)
+>>> X = model.reproduce(start=[0.0, 0.1], goal=[1.0, 0.0], via={30: [0.5, 1.2]})
+>>> X.shape, bool(np.allclose(X[30], [0.5, 1.2]))
+((60, 2), True)
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from os import PathLike
+from typing import Sequence
+
+import numpy as np
+
+from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
+from mccb.constraints import Bounds, PointConstraints, ViaPoints
+from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
+from mccb.exceptions import InvalidInputError, NotFittedError
+from mccb.gmr import GaussianMixtureRegression
+from mccb.objective import CoordinateCost
+from mccb.solvers import ConvexSolver, EqualitySolver
+
+__all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
+
+#: The paper's five approaches (Sec. IV). "auto" is MCCB, w = alpha / beta.
+PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "auto")
+
+
+@dataclass(frozen=True)
+class Encoding:
+    """The three GMM/GMR encodings of a set of demonstrations.
+
+    Attributes:
+        costs: One :class:`~mccb.objective.CoordinateCost` per coordinate.
+        gmms: The fitted :class:`~mccb.gmr.GaussianMixtureRegression` per coordinate
+            (None for a model loaded from a file).
+    """
+
+    costs: tuple[CoordinateCost, ...]
+    gmms: tuple[GaussianMixtureRegression | None, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.costs)
+
+
+def node_times(n_rows: int, n_nodes: int) -> np.ndarray:
+    """Time of operator row r: r / (T - 1), the phase in [0, 1]."""
+    return np.arange(n_rows) / (n_nodes - 1)
+
+
+def encode(
+    demos: np.ndarray,
+    coordinates: Sequence[Coordinate] = DEFAULT_COORDINATES,
+    n_components: int = 5,
+    reg_covar: float = 1e-6,
+    random_state: int | None = 0,
+) -> Encoding:
+    """Fit one GMM per coordinate on (time, A X_d^j) and read GMR at each row.
+
+    Eqs. (4)-(11): coordinate c of demonstration j is :math:`A_c X_d^j`; its rows
+    are paired with their phase :math:`t = r / (T-1)`.
+    """
+    N, T, n = demos.shape
+    costs, gmms = [], []
+    for coord in coordinates:
+        A = coord.operator(T)
+        Y = np.concatenate([np.asarray(A @ X) for X in demos])  # (N R, n)
+        t_rows = node_times(A.shape[0], T)
+        gmr = GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, random_state=random_state)
+        gmr.fit(np.tile(t_rows, N), Y)
+        pred = gmr.predict(t_rows)
+        costs.append(CoordinateCost(coord.name, A, pred.mean, pred.covariance))
+        gmms.append(gmr)
+    return Encoding(costs=tuple(costs), gmms=tuple(gmms))
+
+
+def check_demonstrations(D) -> np.ndarray:
+    """Validate time-aligned demonstrations for :meth:`MCCB.fit`; returns (N, T, n)."""
+    if isinstance(D, np.ndarray):
+        arr = D
+    else:
+        try:
+            shapes = {np.shape(X) for X in D}
+        except TypeError as exc:
+            raise InvalidInputError("demonstrations must be an (N, T, n) array or a list of (T, n) arrays") from exc
+        if len(shapes) > 1:
+            raise InvalidInputError(
+                f"demonstrations have different shapes {sorted(shapes)}; resample and align them "
+                "first with mccb.preprocess(demos, n_nodes=...)"
+            )
+        arr = np.asarray(D)
+    try:
+        arr = np.array(arr, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError("demonstrations must be numeric") from exc
+    if arr.ndim != 3:
+        raise InvalidInputError(
+            f"demonstrations must be an (N, T, n) array, got shape {arr.shape}; "
+            "mccb.preprocess turns a list of (T_i, n) arrays into one"
+        )
+    if arr.shape[0] < 2:
+        raise InvalidInputError(f"MCCB needs at least two demonstrations, got {arr.shape[0]}")
+    if not np.all(np.isfinite(arr)):
+        j, t, d = np.argwhere(~np.isfinite(arr))[0]
+        raise InvalidInputError(f"demonstration {j} has a NaN or inf at node {t}, axis {d}")
+    return arr
+
+
+class MCCB:
+    """Multi-Coordinate Cost Balancing (Ravichandar et al., ICRA 2019).
+
+    Args:
+        n_components: Gaussian components of each coordinate's GMM (paper: 5).
+        weights: ``"auto"`` (MCCB: w = alpha / beta, eqs. 17-21), one of the
+            baselines ``"cartesian"`` (1, 0, 0), ``"tangent"`` (0, 1, 0),
+            ``"laplacian"`` (0, 0, 1), ``"uniform"`` (1/3 each, no beta
+            scaling, as the paper defines it), or explicit non-negative weights
+            (one per coordinate, not all zero).
+        reg_covar: Covariance ridge of the GMMs and of GMR, relative to the data variance.
+        alpha_resolution: The alpha search's grid step is 1 / alpha_resolution.
+        random_state: Seed of the GMM fits.
+        coordinates: The coordinate systems (default: Cartesian, tangent, Laplacian).
+
+    Attributes:
+        n_nodes_: Nodes T of the demonstrations.
+        n_dims_: Dimension n.
+        beta_: (C,) scaling factors, eq. (18).
+        alpha_: (C,) preferential weights on the simplex; for a fixed preset,
+            the alpha that gives its weights (alpha ∝ w · beta).
+        weights_: (C,) the weights w used in eq. (12).
+        via_nodes_: Via nodes used during balancing.
+        encoding_: The per-coordinate GMR encodings and costs.
+        mean_: (T, n) the Cartesian GMR mean.
+        alpha_search_: Details of the alpha search (``weights="auto"`` only).
+    """
+
+    def __init__(
+        self,
+        n_components: int = 5,
+        weights: str | Sequence[float] = "auto",
+        reg_covar: float = 1e-6,
+        alpha_resolution: int = 20,
+        random_state: int | None = 0,
+        coordinates: Sequence[Coordinate] | None = None,
+    ) -> None:
+        self.n_components = n_components
+        self.weights = weights
+        self.reg_covar = reg_covar
+        self.alpha_resolution = alpha_resolution
+        self.random_state = random_state
+        self.coordinates = coordinates
+
+    # ------------------------------------------------------------------ fitting
+    def _coordinates(self) -> tuple[Coordinate, ...]:
+        return tuple(DEFAULT_COORDINATES if self.coordinates is None else self.coordinates)
+
+    def _check_params(self, n_coords: int) -> None:
+        if isinstance(self.n_components, (bool, np.bool_)) or int(self.n_components) != self.n_components:
+            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components!r}")
+        if self.n_components < 1:
+            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components!r}")
+        if int(self.alpha_resolution) != self.alpha_resolution or self.alpha_resolution < 1:
+            raise InvalidInputError(f"alpha_resolution must be a positive integer, got {self.alpha_resolution!r}")
+        if not (np.isfinite(self.reg_covar) and self.reg_covar > 0):
+            raise InvalidInputError(f"reg_covar must be positive, got {self.reg_covar!r}")
+        _preset_weights(self.weights, self._coordinates(), None)
+
+    def fit(self, D, via_nodes: Sequence[int] | None = None) -> "MCCB":
+        """Encode the demonstrations and learn the weights.
+
+        Args:
+            D: (N, T, n) time-aligned demonstrations (see :func:`mccb.preprocess`).
+            via_nodes: Nodes whose positions constrain demonstration j's
+                reproduction during balancing, besides its start and goal
+                (e.g. the picking points). Each demonstration's own points at
+                these nodes are used.
+
+        Returns:
+            self
+        """
+        coords = self._coordinates()
+        self._check_params(len(coords))
+        D = check_demonstrations(D)
+        N, T, n = D.shape
+        if T <= self.n_components:
+            raise InvalidInputError(
+                f"{T} nodes are too few for {self.n_components} Gaussian components; "
+                f"use more nodes (n_nodes > n_components) or fewer components"
+            )
+        nodes = _balancing_nodes(via_nodes, T)
+        self.encoding_ = encode(D, coords, int(self.n_components), float(self.reg_covar), self.random_state)
+        self.n_nodes_, self.n_dims_ = T, n
+        self.via_nodes_ = nodes[1:-1].copy()
+        self.beta_ = scaling_factors(self.encoding_.costs, D)
+        self._init_solvers()
+        preset = _preset_weights(self.weights, coords, self.beta_)
+        if preset is None:  # "auto"
+            result = search_alpha(self._equality, self.beta_, D, nodes, int(self.alpha_resolution))
+            self.alpha_search_: AlphaSearchResult | None = result
+            self.alpha_ = result.alpha
+            self.weights_ = result.alpha / self.beta_
+        else:
+            self.alpha_search_ = None
+            self.weights_ = preset
+            a = preset * self.beta_
+            self.alpha_ = a / a.sum()
+        return self
+
+    def _init_solvers(self) -> None:
+        self._equality = EqualitySolver(self.encoding_.costs)
+        self._convex: dict[bytes, ConvexSolver] = {}
+
+    def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
+        """A copy of this fitted model with other weights, sharing its encoding.
+
+        ``"auto"`` re-runs the alpha search only if this model was not fitted
+        with it. Handy for comparing the paper's five approaches on one fit.
+        """
+        self._check_fitted()
+        other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
+                     self.coordinates)
+        other.encoding_, other.n_nodes_, other.n_dims_ = self.encoding_, self.n_nodes_, self.n_dims_
+        other.via_nodes_, other.beta_ = self.via_nodes_, self.beta_
+        other._init_solvers()
+        preset = _preset_weights(weights, self._coordinates(), self.beta_)
+        if preset is not None:
+            other.alpha_search_, other.weights_ = None, preset
+            a = preset * self.beta_
+            other.alpha_ = a / a.sum()
+        elif self.alpha_search_ is not None:
+            other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
+        else:
+            raise InvalidInputError("with_weights('auto') needs the demonstrations: call fit(D, weights='auto')")
+        return other
+
+    # ------------------------------------------------------------- reproducing
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "encoding_"):
+            raise NotFittedError("this MCCB model is not fitted yet: call fit(D) (or MCCB.load) first")
+
+    @property
+    def mean_(self) -> np.ndarray:
+        """(T, n) Cartesian GMR mean, or the first coordinate's mean."""
+        self._check_fitted()
+        return self.encoding_.costs[0].mean
+
+    def constraints(self, start, goal, via: ViaPoints = None) -> PointConstraints:
+        """Validated point constraints for this model's T and n."""
+        self._check_fitted()
+        return PointConstraints.from_points(start, goal, via, self.n_nodes_, self.n_dims_)
+
+    def reproduce(
+        self,
+        start,
+        goal,
+        via: ViaPoints = None,
+        *,
+        lower=None,
+        upper=None,
+        max_step: float | None = None,
+    ) -> np.ndarray:
+        """Solve eqs. (12)-(13) for a new start, goal and via points.
+
+        Args:
+            start: (n,) position of node 0.
+            goal: (n,) position of node T-1.
+            via: ``{node: point}`` (or (node, point) pairs) met exactly.
+            lower, upper: Per-axis position bounds, shape (n,) or (T, n), with
+                -inf/inf where unbounded (e.g. ``lower=[-inf, -inf, 0.0]``).
+            max_step: Largest Euclidean distance between consecutive nodes.
+
+        Returns:
+            (T, n) reproduction. With equality constraints only it is the exact
+            KKT solution; with bounds, cvxpy's (Clarabel) to solver tolerance.
+
+        Raises:
+            InvalidInputError: bad points or bounds.
+            InfeasibleProblemError: no trajectory meets the constraints.
+        """
+        self._check_fitted()
+        points = self.constraints(start, goal, via)
+        bounds = Bounds.from_user(lower, upper, max_step, self.n_nodes_, self.n_dims_)
+        if bounds is None:
+            return self._equality.solve(self.weights_, points.nodes, points.values)
+        key = np.asarray(self.weights_, dtype=float).tobytes()
+        if key not in self._convex:
+            self._convex[key] = ConvexSolver(self.encoding_.costs, self.weights_)
+        return self._convex[key].solve(points, bounds)
+
+    def cost(self, X) -> np.ndarray:
+        """The per-coordinate costs (J_C, J_G, J_L) of a (T, n) trajectory."""
+        self._check_fitted()
+        X = np.asarray(X, dtype=float)
+        if X.shape != (self.n_nodes_, self.n_dims_):
+            raise InvalidInputError(f"trajectory must have shape ({self.n_nodes_}, {self.n_dims_}), got {X.shape}")
+        return np.array([c.value(X) for c in self.encoding_.costs])
+
+    # ------------------------------------------------------------- persistence
+    def save(self, path: str | PathLike) -> None:
+        """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""
+        from mccb.persistence import save_model
+
+        self._check_fitted()
+        save_model(self, path)
+
+    @classmethod
+    def load(cls, path: str | PathLike) -> "MCCB":
+        """Load a model saved by :meth:`save`."""
+        from mccb.persistence import load_model
+
+        return load_model(path)
+
+    def __repr__(self) -> str:
+        w = self.weights if isinstance(self.weights, str) else list(np.asarray(self.weights, dtype=float))
+        return f"MCCB(n_components={self.n_components}, weights={w!r}, random_state={self.random_state})"
+
+
+def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
+    nodes = {0, T - 1}
+    for v in [] if via_nodes is None else via_nodes:
+        if isinstance(v, (bool, np.bool_)) or int(v) != v:
+            raise InvalidInputError(f"via nodes must be integer indices, got {v!r}")
+        if not 0 <= int(v) <= T - 1:
+            raise InvalidInputError(f"via node {v} is outside [0, {T - 1}]")
+        nodes.add(int(v))
+    return np.array(sorted(nodes), dtype=int)
+
+
+def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | None) -> np.ndarray | None:
+    """Weights of a preset or explicit vector; None for "auto"."""
+    names = [c.name for c in coords]
+    C = len(coords)
+    if isinstance(weights, str):
+        if weights == "auto":
+            return None
+        if weights == "uniform":
+            return np.full(C, 1.0 / C)
+        if weights in names:
+            return np.eye(C)[names.index(weights)]
+        raise InvalidInputError(f"unknown weight preset {weights!r}; choose one of {', '.join(PRESETS)} "
+                                "or give one non-negative weight per coordinate")
+    try:
+        w = np.asarray(weights, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"weights must be a preset name or {C} numbers, got {weights!r}") from exc
+    if w.shape != (C,):
+        raise InvalidInputError(f"weights must have one entry per coordinate ({C}), got shape {w.shape}")
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise InvalidInputError(f"weights must be finite and non-negative, got {w.tolist()}")
+    if not np.any(w > 0):
+        raise InvalidInputError("weights are all zero; at least one coordinate needs a positive weight")
+    return w

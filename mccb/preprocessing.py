@@ -1,0 +1,136 @@
+"""Bring raw demonstrations to a common time base (the paper's protocol, Sec. III-A, IV).
+
+Raw demonstrations come with any number of samples. :func:`preprocess`
+
+1. **resamples** each to ``n_nodes`` samples, linearly over its own sample index;
+2. **aligns** each in time to a reference demonstration by dynamic time
+   warping: on the optimal warping path, node i of the aligned demonstration
+   is the mean of the demonstration's samples matched to node i of the
+   reference (the paper: "if the raw demonstrations are of varying duration
+   in time, we perform time alignment using dynamic time warping");
+3. **smooths** each with a centred 5-point moving average. The ends are
+   padded by point reflection, :math:`x(-k) = 2x(0) - x(k)`, so the average
+   keeps the end points and straight ends where they are, instead of pulling
+   the path inwards as zero padding or shrinking windows would.
+
+Example
+-------
+>>> import numpy as np, mccb
+>>> raw = [np.c_[np.linspace(0, 1, 50), np.linspace(0, 1, 50) ** 2],
+...        np.c_[np.linspace(0, 1, 80), np.linspace(0, 1, 80) ** 2]]
+>>> mccb.preprocess(raw, n_nodes=20).shape
+(2, 20, 2)
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from mccb.exceptions import InvalidInputError
+from mccb.metrics import dtw_path
+
+__all__ = ["preprocess", "resample", "align_to", "moving_average", "as_demonstrations"]
+
+
+def as_demonstrations(demos: Sequence[np.ndarray] | np.ndarray, min_samples: int = 2) -> list[np.ndarray]:
+    """Validate a list of (T_i, n) demonstrations; returns float copies."""
+    if isinstance(demos, np.ndarray) and demos.ndim == 3:
+        demos = list(demos)
+    if isinstance(demos, np.ndarray) or not hasattr(demos, "__len__"):
+        raise InvalidInputError("demonstrations must be a list of (T_i, n) arrays or an (N, T, n) array")
+    out = []
+    for j, D in enumerate(demos):
+        try:
+            D = np.array(D, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"demonstration {j} is not numeric") from exc
+        if D.ndim != 2:
+            raise InvalidInputError(f"demonstration {j} must be a (T, n) array, got shape {D.shape}")
+        if D.shape[0] < min_samples:
+            raise InvalidInputError(f"demonstration {j} has {D.shape[0]} samples; at least {min_samples} are needed")
+        if not np.all(np.isfinite(D)):
+            bad = np.argwhere(~np.isfinite(D))[0]
+            raise InvalidInputError(f"demonstration {j} has a NaN or inf at sample {bad[0]}, axis {bad[1]}")
+        out.append(D)
+    if len(out) < 1:
+        raise InvalidInputError("no demonstrations given")
+    dims = {D.shape[1] for D in out}
+    if len(dims) > 1:
+        raise InvalidInputError(f"demonstrations differ in dimension: {sorted(dims)}")
+    return out
+
+
+def resample(X: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Linear resampling of a (T, n) trajectory to (n_nodes, n) over its sample index."""
+    T = X.shape[0]
+    s_old = np.linspace(0.0, 1.0, T)
+    s_new = np.linspace(0.0, 1.0, n_nodes)
+    return np.column_stack([np.interp(s_new, s_old, X[:, d]) for d in range(X.shape[1])])
+
+
+def align_to(reference: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Warp X onto the time base of ``reference`` by DTW (both (T, n)).
+
+    Node i of the result is the mean of the samples of X matched to node i of
+    the reference on the optimal warping path.
+    """
+    path, _ = dtw_path(reference, X)
+    counts = np.bincount(path[:, 0], minlength=len(reference)).astype(float)
+    out = np.zeros((len(reference), X.shape[1]))
+    np.add.at(out, path[:, 0], X[path[:, 1]])
+    return out / counts[:, None]
+
+
+def moving_average(X: np.ndarray, window: int = 5) -> np.ndarray:
+    """Centred moving average with point-reflected ends (keeps the end points)."""
+    if window < 1 or window % 2 == 0:
+        raise InvalidInputError(f"the smoothing window must be a positive odd number, got {window}")
+    half = window // 2
+    if half == 0 or len(X) < 2:
+        return X.copy()
+    half = min(half, len(X) - 1)
+    padded = np.pad(X, ((half, half), (0, 0)), mode="reflect", reflect_type="odd")
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    return np.column_stack([np.convolve(padded[:, d], kernel, mode="valid") for d in range(X.shape[1])])
+
+
+def preprocess(
+    demos: Sequence[np.ndarray] | np.ndarray,
+    n_nodes: int = 100,
+    align: bool = True,
+    smooth: bool = True,
+    reference: int = 0,
+    window: int = 5,
+) -> np.ndarray:
+    """Resample, align and smooth demonstrations of any lengths.
+
+    Args:
+        demos: N arrays of shape (T_i, n).
+        n_nodes: Number of nodes T of every output demonstration.
+        align: Align each demonstration to ``demos[reference]`` by DTW.
+        smooth: Apply the 5-point (``window``) moving average.
+        reference: Index of the reference demonstration for alignment.
+        window: Moving-average window (odd).
+
+    Returns:
+        An (N, n_nodes, n) array. The input arrays are not modified.
+
+    Raises:
+        InvalidInputError: NaN/inf, wrong shapes, mixed dimensions, fewer than
+            two samples in a demonstration, n_nodes < 3, a bad reference index.
+    """
+    if isinstance(n_nodes, (bool, np.bool_)) or int(n_nodes) != n_nodes or n_nodes < 3:
+        raise InvalidInputError(f"n_nodes must be an integer of at least 3, got {n_nodes!r}")
+    n_nodes = int(n_nodes)
+    D = as_demonstrations(demos)
+    if not -len(D) <= reference < len(D):
+        raise InvalidInputError(f"reference must index one of the {len(D)} demonstrations, got {reference}")
+    R = [resample(X, n_nodes) for X in D]
+    if align:
+        ref = R[reference]
+        R = [X if j == reference % len(R) else align_to(ref, X) for j, X in enumerate(R)]
+    if smooth:
+        R = [moving_average(X, window) for X in R]
+    return np.stack(R)

@@ -1,0 +1,249 @@
+"""Solvers for the reproduction problem, eqs. (12)-(13).
+
+.. math:: \\min_X \\sum_c w_c J_c(X) = x^\\top H x - 2 g^\\top x + \\text{const}
+          \\quad \\text{s.t.}\\quad P_x X = X^*
+
+**Equality constraints only** (:class:`EqualitySolver`). With :math:`P_x` a row
+selection (fixed nodes C, free nodes F) the KKT system
+
+.. math:: \\begin{bmatrix} H & P^\\top \\\\ P & 0 \\end{bmatrix}
+          \\begin{bmatrix} x \\\\ \\lambda \\end{bmatrix} =
+          \\begin{bmatrix} g \\\\ x^* \\end{bmatrix}
+
+reduces exactly to :math:`H_{FF}\\, x_F = g_F - H_{FC}\\, x^*`. We solve it in
+the full index space: rows and columns of the fixed entries are replaced by
+:math:`d\\,I` (d the mean diagonal of H, for conditioning) and their right-hand
+side by :math:`d\\,x^*`. The matrix keeps the band of H (half bandwidth
+:math:`2n - 1` for the tangent, :math:`3n - 1` with the Laplacian) and stays
+symmetric positive definite whenever the problem has a unique solution, so a
+banded Cholesky (LAPACK ``pbsv``) solves it in :math:`O(T n^3)`: linear in T.
+Many right-hand sides (one per demonstration) share one factorisation.
+
+**With inequalities** (:class:`ConvexSolver`): cvxpy with Clarabel, on
+:math:`\\sum_c w_c \\lVert M_c x - m_c \\rVert^2` (see :mod:`mccb.objective`). The
+problem is built once per constraint *structure* (which nodes are fixed,
+which bounds are finite, whether a step bound is present) with every value a
+``cp.Parameter``, and cached, so repeated solves do not recompile.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from mccb.constraints import Bounds, PointConstraints
+from mccb.exceptions import InfeasibleProblemError
+from mccb.objective import CoordinateCost
+
+__all__ = ["EqualitySolver", "ConvexSolver", "lower_band"]
+
+
+def lower_band(H: sp.spmatrix, bandwidth: int) -> np.ndarray:
+    """LAPACK lower band storage of symmetric H: ``ab[i, j] = H[j + i, j]``.
+
+    Linear in the number of non-zeros; entries outside the band are an error
+    (they would be silently dropped).
+    """
+    C = H.tocoo()
+    off = C.row - C.col
+    keep = off >= 0
+    if np.any(off[keep] > bandwidth):
+        raise ValueError("matrix has entries outside the declared band")
+    ab = np.zeros((bandwidth + 1, H.shape[0]))
+    np.add.at(ab, (off[keep], C.col[keep]), C.data[keep])
+    return ab
+
+
+class EqualitySolver:
+    """Exact solver of the equality-constrained problem for any weights.
+
+    The per-coordinate Hessians are stored in band form once, so a solve for
+    new weights costs one banded Cholesky: :math:`O(T n^3)`.
+
+    Args:
+        costs: The coordinate costs (all on the same T and n).
+    """
+
+    def __init__(self, costs: Sequence[CoordinateCost]) -> None:
+        self.costs = tuple(costs)
+        self.n_nodes = self.costs[0].n_nodes
+        self.n_dims = self.costs[0].n_dims
+        self.bandwidth = self._bandwidth()
+        self._bands = np.stack([lower_band(c.H, self.bandwidth) for c in self.costs])  # (C, bw+1, nT)
+        self._H = [c.H for c in self.costs]
+        self._g = np.stack([c.g for c in self.costs])  # (C, nT)
+
+    def _bandwidth(self) -> int:
+        bw = 0
+        for c in self.costs:
+            C = c.H.tocoo()
+            if C.nnz:
+                bw = max(bw, int(np.max(np.abs(C.row - C.col))))
+        return bw
+
+    def hessian(self, weights: np.ndarray) -> sp.csr_matrix:
+        """H = sum_c w_c M_c^T M_c."""
+        return sum(w * H for w, H in zip(weights, self._H))  # type: ignore[return-value]
+
+    def solve(self, weights: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Minimiser for fixed ``nodes`` with one or many sets of ``values``.
+
+        Args:
+            weights: (C,) non-negative weights.
+            nodes: (m,) fixed node indices.
+            values: (m, n) or (B, m, n) fixed positions.
+
+        Returns:
+            (T, n) or (B, T, n) trajectories.
+
+        Raises:
+            InfeasibleProblemError: the weights and constraints leave the
+                problem without a unique minimiser (H_FF singular).
+        """
+        weights = np.asarray(weights, dtype=float)
+        values = np.asarray(values, dtype=float)
+        single = values.ndim == 2
+        V = values[None] if single else values
+        B, n, T = V.shape[0], self.n_dims, self.n_nodes
+
+        ab = np.tensordot(weights, self._bands, axes=1)
+        fixed = np.zeros(T * n, dtype=bool)
+        fixed_idx = (np.asarray(nodes)[:, None] * n + np.arange(n)[None, :]).reshape(-1)
+        fixed[fixed_idx] = True
+        d = float(np.mean(ab[0])) or 1.0
+        for i in range(1, self.bandwidth + 1):  # ab[i, j] couples row j+i and column j
+            touched = fixed[: T * n - i] | fixed[i:]
+            ab[i, : T * n - i][touched] = 0.0
+        ab[0, fixed] = d
+
+        X0 = np.zeros((T * n, B))
+        X0[fixed_idx] = V.reshape(B, -1).T
+        H = self.hessian(weights)
+        rhs = (weights @ self._g)[:, None] - H @ X0
+        rhs[fixed] = d * X0[fixed]
+        try:
+            x = scipy.linalg.solveh_banded(ab, rhs, lower=True, check_finite=False)
+        except np.linalg.LinAlgError as exc:
+            raise InfeasibleProblemError(
+                f"the reproduction problem has no unique solution with weights {weights.tolist()} and "
+                f"fixed nodes {np.asarray(nodes).tolist()}: give a positive weight to a coordinate that "
+                "the constraints determine (the Cartesian one always is)"
+            ) from exc
+        X = x.T.reshape(B, T, n)
+        return X[0] if single else X
+
+
+class ConvexSolver:
+    """cvxpy solver for reproductions with inequality constraints.
+
+    Args:
+        costs: The coordinate costs.
+        weights: (C,) weights, fixed for this solver.
+        cache_size: Most compiled problem structures kept.
+        solver_options: Passed to ``problem.solve``.
+    """
+
+    def __init__(
+        self,
+        costs: Sequence[CoordinateCost],
+        weights: np.ndarray,
+        cache_size: int = 16,
+        solver_options: dict | None = None,
+    ) -> None:
+        self.costs = tuple(costs)
+        self.weights = np.asarray(weights, dtype=float)
+        self.n_nodes = self.costs[0].n_nodes
+        self.n_dims = self.costs[0].n_dims
+        self.cache_size = cache_size
+        self.solver_options = {
+            "solver": "CLARABEL",
+            "tol_gap_abs": 1e-12,
+            "tol_gap_rel": 1e-12,
+            "tol_feas": 1e-12,
+            "tol_ktratio": 1e-10,
+            "max_iter": 500,
+        }
+        self.solver_options.update(solver_options or {})
+        # Scale the objective so its Hessian has a unit mean diagonal (conditioning only).
+        H = sum(w * c.H for w, c in zip(self.weights, self.costs))
+        self._scale = 1.0 / max(float(np.mean(H.diagonal())), 1e-300)
+        self._problems: OrderedDict = OrderedDict()
+        self.n_compiled = 0
+
+    def _structure(self, points: PointConstraints, bounds: Bounds) -> tuple:
+        return (
+            points.nodes.tobytes(),
+            np.isfinite(bounds.lower).tobytes(),
+            np.isfinite(bounds.upper).tobytes(),
+            bounds.max_step is not None,
+        )
+
+    def _build(self, points: PointConstraints, bounds: Bounds):
+        import cvxpy as cp
+
+        T, n = self.n_nodes, self.n_dims
+        x = cp.Variable(T * n)
+        terms = []
+        for w, c in zip(self.weights, self.costs):
+            if w > 0:
+                s = np.sqrt(w * self._scale)
+                terms.append(cp.sum_squares(s * c.M @ x - s * c.m))
+        params: dict = {}
+        constraints = []
+        fixed_idx = (points.nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
+        params["fixed"] = cp.Parameter(len(fixed_idx))
+        constraints.append(x[fixed_idx] == params["fixed"])
+        lo_idx = np.flatnonzero(np.isfinite(bounds.lower).reshape(-1))
+        if len(lo_idx):
+            params["lower"] = cp.Parameter(len(lo_idx))
+            constraints.append(x[lo_idx] >= params["lower"])
+        hi_idx = np.flatnonzero(np.isfinite(bounds.upper).reshape(-1))
+        if len(hi_idx):
+            params["upper"] = cp.Parameter(len(hi_idx))
+            constraints.append(x[hi_idx] <= params["upper"])
+        if bounds.max_step is not None:
+            params["max_step"] = cp.Parameter(nonneg=True)
+            X = cp.reshape(x, (T, n), order="C")
+            steps = X[1:, :] - X[:-1, :]
+            constraints.append(cp.norm(steps, 2, axis=1) <= params["max_step"])
+        problem = cp.Problem(cp.Minimize(cp.sum(terms)), constraints)
+        self.n_compiled += 1
+        return problem, x, params, (lo_idx, hi_idx)
+
+    def solve(self, points: PointConstraints, bounds: Bounds) -> np.ndarray:
+        """Minimiser under fixed points and bounds, shape (T, n).
+
+        Raises:
+            InfeasibleProblemError: the solver proves the constraints infeasible
+                or fails to reach an optimum.
+        """
+        bounds.check_points(points)
+        key = self._structure(points, bounds)
+        if key in self._problems:
+            self._problems.move_to_end(key)
+        else:
+            self._problems[key] = self._build(points, bounds)
+            while len(self._problems) > self.cache_size:
+                self._problems.popitem(last=False)
+        problem, x, params, (lo_idx, hi_idx) = self._problems[key]
+        params["fixed"].value = points.values.reshape(-1)
+        if "lower" in params:
+            params["lower"].value = bounds.lower.reshape(-1)[lo_idx]
+        if "upper" in params:
+            params["upper"].value = bounds.upper.reshape(-1)[hi_idx]
+        if "max_step" in params:
+            params["max_step"].value = bounds.max_step
+        try:
+            problem.solve(**self.solver_options)
+        except Exception as exc:  # cvxpy raises SolverError and friends
+            raise InfeasibleProblemError(f"the convex solver failed: {exc}") from exc
+        if problem.status not in ("optimal", "optimal_inaccurate") or x.value is None:
+            raise InfeasibleProblemError(
+                f"no reproduction satisfies the constraints (solver status: {problem.status}); "
+                "relax the bounds or max_step, or move the start, goal or via points"
+            )
+        return np.asarray(x.value).reshape(self.n_nodes, self.n_dims)
