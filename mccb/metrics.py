@@ -159,7 +159,9 @@ def _quad_areas(P0: FloatArray, P1: FloatArray, P2: FloatArray, P3: FloatArray) 
     def orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
         return np.sign(_cross(b - a, c - a))
 
-    def proper_crossing(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> NDArray[np.bool_]:
+    def proper_crossing(
+        a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray
+    ) -> NDArray[np.bool_]:
         # segments ab and cd cross at a single interior point
         return (orient(a, b, c) * orient(a, b, d) < 0) & (orient(c, d, a) * orient(c, d, b) < 0)
 
@@ -246,7 +248,9 @@ def sea(X: ArrayLike, Y: ArrayLike) -> float:
 # ---------------------------------------------------------------------------
 # Warping metrics (anti-diagonal dynamic programming)
 # ---------------------------------------------------------------------------
-def _accumulate(C: FloatArray, combine: Callable[[FloatArray, FloatArray], FloatArray]) -> FloatArray:
+def _accumulate(
+    C: FloatArray, combine: Callable[[FloatArray, FloatArray], FloatArray]
+) -> FloatArray:
     r"""Fill the padded accumulated-cost table of a DTW-like recursion.
 
     Returns ``D`` of shape ``(n + 1, m + 1)`` with ``D[0, 0] = 0``, the rest of
