@@ -15,7 +15,8 @@ reproduction error of the demonstrations under their own constraints
 Departure from the original implementation: it ran one local SQP from a
 random start, which can stop in a poor local minimum and differs from run to
 run. :func:`search_alpha` is deterministic: it evaluates a regular grid on the
-simplex (step ``1 / resolution``), then refines the best grid point by a
+simplex (step ``1 / resolution``) and the alpha of uniform weights
+(:math:`\\alpha \\propto \\beta`), then refines the best grid point by a
 pattern search along the simplex edge directions :math:`e_i - e_k` with a
 halving step. The result is never worse than the best grid point. Each
 evaluation shares one banded factorisation across all demonstrations
@@ -70,7 +71,8 @@ class AlphaSearchResult:
     Attributes:
         alpha: (C,) the minimiser found.
         error: Total SSE of the reproductions at ``alpha``.
-        grid_error: Best total SSE on the grid (``error <= grid_error``).
+        grid_error: Best total SSE on the grid and the uniform-weights point
+            (``error <= grid_error``).
         n_evaluations: Objective evaluations made.
     """
 
@@ -112,7 +114,9 @@ def search_alpha(
             return np.inf
         return float(np.sum((X - demos) ** 2))
 
-    grid = simplex_grid(len(beta), resolution)
+    # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
+    # result is never worse than the paper's "uniform" baseline either.
+    grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
     errors = np.array([error(a) for a in grid])
     best = int(np.argmin(errors))
     alpha, best_error = grid[best].copy(), float(errors[best])

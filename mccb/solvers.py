@@ -32,8 +32,9 @@ from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
-import scipy.linalg
 import scipy.sparse as sp
+from scipy.linalg.lapack import dpbtrf as _pbtrf
+from scipy.linalg.lapack import dpbtrs as _pbtrs
 
 from mccb.constraints import Bounds, PointConstraints
 from mccb.exceptions import InfeasibleProblemError
@@ -66,14 +67,21 @@ class EqualitySolver:
 
     Args:
         costs: The coordinate costs (all on the same T and n).
+        cache_size: Most factorisations kept (keyed by weights and fixed nodes),
+            so repeated reproductions of one model cost two banded
+            triangular solves.
     """
 
-    def __init__(self, costs: Sequence[CoordinateCost]) -> None:
+    def __init__(self, costs: Sequence[CoordinateCost], cache_size: int = 8) -> None:
         self.costs = tuple(costs)
+        self.cache_size = cache_size
+        self._factors: OrderedDict = OrderedDict()
         self.n_nodes = self.costs[0].n_nodes
         self.n_dims = self.costs[0].n_dims
         self.bandwidth = self._bandwidth()
         self._bands = np.stack([lower_band(c.H, self.bandwidth) for c in self.costs])  # (C, bw+1, nT)
+        N = self.n_nodes * self.n_dims
+        self._partner = np.minimum(np.arange(N)[None, :] + np.arange(self.bandwidth + 1)[:, None], N + self.bandwidth - 1)
         self._H = [c.H for c in self.costs]
         self._g = np.stack([c.g for c in self.costs])  # (C, nT)
 
@@ -88,6 +96,51 @@ class EqualitySolver:
     def hessian(self, weights: np.ndarray) -> sp.csr_matrix:
         """H = sum_c w_c M_c^T M_c."""
         return sum(w * H for w, H in zip(weights, self._H))  # type: ignore[return-value]
+
+    def _columns(self, ab: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Dense columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``."""
+        N, bw = ab.shape[1], self.bandwidth
+        offsets = np.arange(-bw, bw + 1)[:, None]  # row - column
+        rows = idx[None, :] + offsets  # (2 bw + 1, k)
+        ok = (rows >= 0) & (rows < N)
+        # H[c + o, c] = ab[o, c] below the diagonal and ab[-o, c + o] above it.
+        band_col = np.where(offsets >= 0, idx[None, :], rows)
+        out = np.zeros((N, len(idx)))
+        cols = np.broadcast_to(np.arange(len(idx)), rows.shape)
+        out[rows[ok], cols[ok]] = ab[np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]
+        return out
+
+    def _prepare(self, weights: np.ndarray, nodes: np.ndarray) -> tuple:
+        """Factorise the reduced system for these weights and fixed nodes."""
+        key = (weights.tobytes(), nodes.tobytes())
+        if key in self._factors:
+            self._factors.move_to_end(key)
+            return self._factors[key]
+        n, N = self.n_dims, self.n_nodes * self.n_dims
+        ab = (weights @ self._bands.reshape(len(weights), -1)).reshape(self._bands.shape[1:])
+        fixed = np.zeros(N + self.bandwidth, dtype=bool)
+        fixed_idx = (nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
+        fixed[fixed_idx] = True
+        columns = self._columns(ab, fixed_idx)  # H_{:,C}, read off the band before it is modified
+        columns[fixed_idx] = 0.0
+        d = float(np.mean(ab[0])) or 1.0
+        ab[fixed[:N][None, :] | fixed[self._partner]] = 0.0  # ab[i, j] couples rows j + i and j
+        fixed = fixed[:N]
+        ab[0, fixed] = d
+        factor, info = _pbtrf(ab, lower=1)  # LAPACK banded Cholesky
+        if info != 0:
+            raise InfeasibleProblemError(
+                f"the reproduction problem has no unique solution with weights {weights.tolist()} and "
+                f"fixed nodes {nodes.tolist()}: give a positive weight to a coordinate that "
+                "the constraints determine (the Cartesian one always is)"
+            )
+        rhs0 = weights @ self._g
+        rhs0[fixed] = 0.0
+        entry = (factor, columns, rhs0, fixed_idx, d)
+        self._factors[key] = entry
+        while len(self._factors) > self.cache_size:
+            self._factors.popitem(last=False)
+        return entry
 
     def solve(self, weights: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Minimiser for fixed ``nodes`` with one or many sets of ``values``.
@@ -105,35 +158,17 @@ class EqualitySolver:
                 problem without a unique minimiser (H_FF singular).
         """
         weights = np.asarray(weights, dtype=float)
+        nodes = np.asarray(nodes, dtype=np.intp)
         values = np.asarray(values, dtype=float)
         single = values.ndim == 2
-        V = values[None] if single else values
-        B, n, T = V.shape[0], self.n_dims, self.n_nodes
-
-        ab = np.tensordot(weights, self._bands, axes=1)
-        fixed = np.zeros(T * n, dtype=bool)
-        fixed_idx = (np.asarray(nodes)[:, None] * n + np.arange(n)[None, :]).reshape(-1)
-        fixed[fixed_idx] = True
-        d = float(np.mean(ab[0])) or 1.0
-        for i in range(1, self.bandwidth + 1):  # ab[i, j] couples row j+i and column j
-            touched = fixed[: T * n - i] | fixed[i:]
-            ab[i, : T * n - i][touched] = 0.0
-        ab[0, fixed] = d
-
-        X0 = np.zeros((T * n, B))
-        X0[fixed_idx] = V.reshape(B, -1).T
-        H = self.hessian(weights)
-        rhs = (weights @ self._g)[:, None] - H @ X0
-        rhs[fixed] = d * X0[fixed]
-        try:
-            x = scipy.linalg.solveh_banded(ab, rhs, lower=True, check_finite=False)
-        except np.linalg.LinAlgError as exc:
-            raise InfeasibleProblemError(
-                f"the reproduction problem has no unique solution with weights {weights.tolist()} and "
-                f"fixed nodes {np.asarray(nodes).tolist()}: give a positive weight to a coordinate that "
-                "the constraints determine (the Cartesian one always is)"
-            ) from exc
-        X = x.T.reshape(B, T, n)
+        V = (values[None] if single else values).reshape(-1 if values.ndim == 3 else 1, len(nodes) * self.n_dims).T
+        factor, columns, rhs0, fixed_idx, d = self._prepare(weights, nodes)
+        rhs = rhs0[:, None] - columns @ V
+        rhs[fixed_idx] = d * V
+        x, info = _pbtrs(factor, rhs, lower=1)
+        if info != 0:  # pragma: no cover - only on an invalid argument
+            raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
+        X = x.T.reshape(-1, self.n_nodes, self.n_dims)
         return X[0] if single else X
 
 
