@@ -53,16 +53,13 @@ goal, which avoids the degenerate case :math:`g \approx y_0`.
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import numbers
-import sys
-import types
 from typing import Any, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from movement_primitives.dmp import DMP as _DMP
 from movement_primitives.promp import ProMP
 
 from mccb.exceptions import InvalidInputError, NotFittedError
@@ -73,44 +70,6 @@ FloatArray = NDArray[np.float64]
 Via = Mapping[int, ArrayLike] | None
 
 
-def _load_dmp_class() -> type:
-    """Return ``movement_primitives``' ``DMP`` class.
-
-    ``movement_primitives.dmp/__init__`` imports ``CartesianDMP``, which needs
-    ``pytransform3d``; that package is only in movement_primitives' ``[all]``
-    extra, so a plain install cannot ``from movement_primitives.dmp import
-    DMP``.  If (and only if) ``pytransform3d`` is the missing module, load the
-    plain ``DMP`` module (``movement_primitives/dmp/_dmp.py``, which needs only
-    numpy) without running the package ``__init__``.
-    """
-    try:
-        from movement_primitives.dmp import DMP
-
-        return DMP
-    except ModuleNotFoundError as exc:
-        if exc.name is None or not exc.name.startswith("pytransform3d"):
-            raise
-    spec = importlib.util.find_spec("movement_primitives.dmp")
-    if spec is None or spec.submodule_search_locations is None:  # pragma: no cover
-        raise ImportError("movement_primitives.dmp not found")
-    stub = types.ModuleType("movement_primitives.dmp")
-    stub.__path__ = list(spec.submodule_search_locations)
-    stub.__package__ = "movement_primitives.dmp"
-    previous = sys.modules.get("movement_primitives.dmp")
-    sys.modules["movement_primitives.dmp"] = stub
-    try:
-        module = importlib.import_module("movement_primitives.dmp._dmp")
-    finally:
-        # Do not leave the half-initialised stub behind: a later
-        # ``import movement_primitives.dmp`` then behaves as without mccb.
-        if previous is None:
-            sys.modules.pop("movement_primitives.dmp", None)
-        else:  # pragma: no cover
-            sys.modules["movement_primitives.dmp"] = previous
-    return module.DMP  # type: ignore[no-any-return]
-
-
-_DMP = _load_dmp_class()
 
 
 # --------------------------------------------------------------------------
