@@ -1,0 +1,251 @@
+"""Tables of an evaluation: the CSV files and the Markdown summary.
+
+Files (the ``protocol`` column only with ``--protocol loo``):
+
+* ``per_demo.csv``: ``[protocol,]dataset,skill,demo,method,metric,value``, every score;
+* ``summary.csv``: ``[protocol,]dataset,method,metric,mean,median,std,n``, one row
+  per dataset, method and metric, over every demonstration of every skill of
+  the dataset (LASA: 25 shapes x 7 demonstrations); ``std`` is the sample
+  standard deviation (ddof = 1);
+* ``weights.csv``: ``[protocol,]dataset,skill,[held_out,]alpha_<c>...,beta_<c>...,w_<c>...``,
+  MCCB's weights per skill (per fold for leave-one-out);
+* ``summary.md``: the summary as Markdown tables, and the wall time.
+
+Floats are written with :func:`repr` (shortest round-trip form), so equal
+files mean bit-identical numbers.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from mccb.evaluation.protocol import DATASETS, METHODS, Score, SkillResult, WeightRecord, metric_names
+
+__all__ = [
+    "SummaryRow",
+    "PER_DEMO_COLUMNS",
+    "SUMMARY_COLUMNS",
+    "collect_scores",
+    "collect_weights",
+    "summarize",
+    "write_per_demo",
+    "write_summary_csv",
+    "write_weights",
+    "markdown_tables",
+    "summary_markdown",
+    "dataset_counts",
+    "weights_columns",
+    "METRIC_LABELS",
+    "METHOD_LABELS",
+]
+
+PER_DEMO_COLUMNS: tuple[str, ...] = ("dataset", "skill", "demo", "method", "metric", "value")
+SUMMARY_COLUMNS: tuple[str, ...] = ("dataset", "method", "metric", "mean", "median", "std", "n")
+
+METRIC_LABELS: dict[str, str] = {
+    "sse": "SSE",
+    "dtwd": "DTWD",
+    "fd": "FD",
+    "sea": "SEA",
+    "constraint_error": "constraint error",
+}
+METHOD_LABELS: dict[str, str] = {
+    "cartesian": "Cartesian",
+    "tangent": "Tangent",
+    "laplacian": "Laplacian",
+    "uniform": "Uniform",
+    "mccb": "MCCB",
+    "promp": "ProMP",
+    "dmp": "DMP",
+}
+PROTOCOL_LABELS: dict[str, str] = {
+    "train": "training protocol: fit on all demonstrations, reproduce each one",
+    "loo": "leave-one-out: fit on the other demonstrations, reproduce the held-out one",
+}
+
+
+@dataclass(frozen=True)
+class SummaryRow:
+    """One row of ``summary.csv``."""
+
+    dataset: str
+    method: str
+    metric: str
+    mean: float
+    median: float
+    std: float
+    n: int
+
+
+def collect_scores(results: Iterable[SkillResult]) -> list[Score]:
+    """All scores, in task order (datasets, skills), then demo, method, metric."""
+    return [s for r in results for s in r.scores]
+
+
+def collect_weights(results: Iterable[SkillResult]) -> list[WeightRecord]:
+    """All weight records, in task order."""
+    return [w for r in results for w in r.weights]
+
+
+def summarize(scores: Sequence[Score]) -> list[SummaryRow]:
+    """Mean, median, sample std and count per dataset, method and metric.
+
+    Rows come in the order datasets (paper order), methods
+    (:data:`~mccb.evaluation.protocol.METHODS`), metrics
+    (:func:`~mccb.evaluation.protocol.metric_names`); only combinations that
+    have scores appear.
+    """
+    groups: dict[tuple[str, str, str], list[float]] = {}
+    for s in scores:
+        groups.setdefault((s.dataset, s.method, s.metric), []).append(s.value)
+    rows = []
+    for dataset in DATASETS:
+        for method in METHODS:
+            for metric in metric_names(dataset):
+                values = groups.get((dataset, method, metric))
+                if not values:
+                    continue
+                v = np.asarray(values, dtype=float)
+                std = float(np.std(v, ddof=1)) if len(v) > 1 else float("nan")
+                rows.append(SummaryRow(dataset, method, metric, float(np.mean(v)), float(np.median(v)), std, len(v)))
+    return rows
+
+
+def _write(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([repr(x) if isinstance(x, float) else x for x in row])
+
+
+def _protocol_prefix(protocol: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(extra header, extra values): the ``protocol`` column for leave-one-out only."""
+    return (("protocol",), (protocol,)) if protocol != "train" else ((), ())
+
+
+def write_per_demo(path: Path, scores: Sequence[Score], protocol: str) -> None:
+    """Write ``per_demo.csv``."""
+    head, pre = _protocol_prefix(protocol)
+    _write(path, head + PER_DEMO_COLUMNS,
+           (pre + (s.dataset, s.skill, s.demo, s.method, s.metric, s.value) for s in scores))
+
+
+def write_summary_csv(path: Path, rows: Sequence[SummaryRow], protocol: str) -> None:
+    """Write ``summary.csv``."""
+    head, pre = _protocol_prefix(protocol)
+    _write(path, head + SUMMARY_COLUMNS,
+           (pre + (r.dataset, r.method, r.metric, r.mean, r.median, r.std, r.n) for r in rows))
+
+
+def weights_columns(records: Sequence[WeightRecord], protocol: str) -> tuple[str, ...]:
+    """Header of ``weights.csv``."""
+    coords = records[0].coordinates if records else ("cartesian", "tangent", "laplacian")
+    head, _ = _protocol_prefix(protocol)
+    fold = ("held_out",) if protocol != "train" else ()
+    return (head + ("dataset", "skill") + fold + tuple(f"alpha_{c}" for c in coords)
+            + tuple(f"beta_{c}" for c in coords) + tuple(f"w_{c}" for c in coords))
+
+
+def write_weights(path: Path, records: Sequence[WeightRecord], protocol: str) -> None:
+    """Write ``weights.csv``: alpha, beta and w of MCCB per skill (per fold for leave-one-out)."""
+    _, pre = _protocol_prefix(protocol)
+
+    def row(w: WeightRecord) -> tuple[object, ...]:
+        fold: tuple[object, ...] = (w.held_out,) if protocol != "train" else ()
+        return pre + (w.dataset, w.skill) + fold + w.alpha + w.beta + w.w
+
+    _write(path, weights_columns(records, protocol), (row(w) for w in records))
+
+
+def _fmt(x: float) -> str:
+    return "nan" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: dict[str, str] | None = None) -> str:
+    """One Markdown table per dataset: a row per method, a column per metric.
+
+    Cells are ``mean ± std`` over every demonstration; the lowest mean of
+    each paper metric is in bold (not for the constraint error, which every
+    MCCB preset meets to round-off).
+
+    Args:
+        rows: From :func:`summarize`.
+        heading: Markdown heading prefix of each dataset's title.
+        counts: dataset -> description of what was averaged, e.g. "25 shapes x 7 demonstrations".
+    """
+    out: list[str] = []
+    by_key = {(r.dataset, r.method, r.metric): r for r in rows}
+    for dataset in DATASETS:
+        methods = [m for m in METHODS if any((dataset, m, k) in by_key for k in metric_names(dataset))]
+        if not methods:
+            continue
+        metrics_ = [k for k in metric_names(dataset) if any((dataset, m, k) in by_key for m in methods)]
+        best = {}
+        for k in metrics_:
+            if k == "constraint_error":
+                continue
+            means = {m: by_key[(dataset, m, k)].mean for m in methods if (dataset, m, k) in by_key}
+            best[k] = min(means, key=lambda m: means[m])
+        title = f"{heading} {dataset}"
+        if counts and dataset in counts:
+            title += f" ({counts[dataset]})"
+        out += [title, "", "| method | " + " | ".join(METRIC_LABELS[k] for k in metrics_) + " |",
+                "|---|" + "---:|" * len(metrics_)]
+        for m in methods:
+            cells = []
+            for k in metrics_:
+                r = by_key.get((dataset, m, k))
+                cell = "" if r is None else f"{_fmt(r.mean)} ± {_fmt(r.std)}"
+                cells.append(f"**{cell}**" if best.get(k) == m else cell)
+            out.append(f"| {METHOD_LABELS[m]} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def dataset_counts(results: Sequence[SkillResult]) -> dict[str, str]:
+    """dataset -> "25 shapes × 7 demonstrations" or "6 demonstrations"."""
+    skills: dict[str, list[SkillResult]] = {}
+    for r in results:
+        skills.setdefault(r.task.dataset, []).append(r)
+    out = {}
+    for dataset, rs in skills.items():
+        n_demos = sorted({r.demos.shape[0] for r in rs})
+        demos = "/".join(str(n) for n in n_demos)
+        out[dataset] = f"{len(rs)} shapes × {demos} demonstrations" if dataset == "lasa" else f"{demos} demonstrations"
+    return out
+
+
+def summary_markdown(
+    rows: Sequence[SummaryRow],
+    results: Sequence[SkillResult],
+    protocol: str,
+    wall_time: float,
+    workers: int,
+    version: str,
+) -> str:
+    """The text of ``summary.md``."""
+    datasets = [d for d in DATASETS if any(r.task.dataset == d for r in results)]
+    lines = [
+        f"# mccb evaluate: {', '.join(datasets)} ({protocol})",
+        "",
+        f"Protocol: {PROTOCOL_LABELS[protocol]}. 100 nodes, DTW alignment to demonstration 0, "
+        "5-point moving average, 5 Gaussian components; every reproduction under its demonstration's "
+        "start and goal (picking: also the via points at nodes 31 and 64) and scored against it.",
+        "",
+        markdown_tables(rows, "##", dataset_counts(results)),
+        "Cells: mean ± sample standard deviation over every demonstration (LASA: over all shapes); "
+        "the lowest mean of each metric in bold. Units: LASA in the dataset's units, RAIL in "
+        "metres (SSE and SEA squared). SSE, SEA: kinematic (time-aligned); DTWD, FD: geometric. "
+        "Constraint error: largest distance to the start, goal and via points; the DMP does not "
+        "enforce via points and meets its goal only approximately.",
+        "",
+        f"Wall time: {wall_time:.1f} s with {workers} worker{'s' if workers != 1 else ''} (mccb {version}).",
+        "",
+    ]
+    return "\n".join(lines)
