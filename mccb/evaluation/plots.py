@@ -4,7 +4,8 @@
   per method, median line and mean star, as the paper's Figs. 4, 7, 8, 9;
 * :func:`lasa_figure`: the 25 LASA shapes in a grid, :func:`rail_figure`: one
   RAIL skill in 3-D; demonstrations grey, MCCB reproductions blue, GMR mean
-  dashed red, starts as black squares and goals as black stars (Figs. 3, 6).
+  dashed red, starts as black squares, goals as black stars and via points
+  as circles (Figs. 3, 6).
 
 Figures are built on :class:`matplotlib.figure.Figure` with an Agg canvas,
 so importing this module neither changes the global backend nor needs a display.
@@ -18,8 +19,9 @@ from typing import Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from mccb.evaluation.protocol import METHODS, Score, SkillResult, metric_names
+from mccb.evaluation.protocol import METHODS, Score, SkillResult, metric_names, via_nodes_of
 from mccb.evaluation.report import METHOD_LABELS, METRIC_LABELS
 
 __all__ = ["boxplot_figure", "lasa_figure", "rail_figure", "write_figures", "BOX_METRICS_EXCLUDED"]
@@ -58,6 +60,12 @@ def boxplot_figure(dataset: str, scores: Sequence[Score], protocol: str, path: P
         ax.set_xticks(range(1, len(methods) + 1), [METHOD_LABELS[m] for m in methods], rotation=45, ha="right",
                       fontsize=8)
         ax.set_yscale("log")
+        finite = np.concatenate([d[np.isfinite(d) & (d > 0)] for d in data] + [np.ones(0)])
+        decades = np.log10(finite.max() / finite.min()) if finite.size else 0.0
+        subs = (1.0, 2.0, 5.0) if decades < 3 else (1.0,)
+        ax.yaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(METRIC_LABELS[metric], fontsize=10)
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", alpha=0.3, which="major")
@@ -65,7 +73,8 @@ def boxplot_figure(dataset: str, scores: Sequence[Score], protocol: str, path: P
     _save(fig, path, dpi)
 
 
-def _draw_skill(ax, result: SkillResult, three_d: bool) -> None:  # type: ignore[no-untyped-def]
+def _draw_skill(ax, result: SkillResult) -> None:  # type: ignore[no-untyped-def]
+    """Demonstrations, MCCB reproductions, GMR mean, starts, goals and via points on one axes."""
     D = result.demos
     X = result.reproductions.get("mccb")
     for demo in D:
@@ -77,9 +86,13 @@ def _draw_skill(ax, result: SkillResult, three_d: bool) -> None:  # type: ignore
     starts, goals = D[:, 0], D[:, -1]
     ax.scatter(*starts.T, marker="s", s=12, color="k", zorder=3)
     ax.scatter(*goals.T, marker="*", s=30, color="k", zorder=3)
+    nodes = list(via_nodes_of(result.task.dataset))
+    if nodes:
+        ax.scatter(*D[:, nodes].reshape(-1, D.shape[2]).T, marker="o", s=12, facecolors="none",
+                   edgecolors="k", zorder=3)
 
 
-def lasa_figure(results: Sequence[SkillResult], protocol: str, path: Path, dpi: int = 60) -> None:
+def lasa_figure(results: Sequence[SkillResult], protocol: str, path: Path, dpi: int = 55) -> None:
     """All LASA shapes in a grid (5 columns)."""
     n = len(results)
     cols = min(5, n)
@@ -87,7 +100,7 @@ def lasa_figure(results: Sequence[SkillResult], protocol: str, path: Path, dpi: 
     fig = Figure(figsize=(2.0 * cols, 2.0 * rows + 0.4), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     for ax, result in zip(axes, results):
-        _draw_skill(ax, result, three_d=False)
+        _draw_skill(ax, result)
         ax.set_title(result.task.skill, fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
@@ -101,15 +114,16 @@ def lasa_figure(results: Sequence[SkillResult], protocol: str, path: Path, dpi: 
 
 def rail_figure(result: SkillResult, protocol: str, path: Path, dpi: int = 80) -> None:
     """One RAIL skill in 3-D."""
-    fig = Figure(figsize=(5.0, 4.6), layout="constrained")
+    fig = Figure(figsize=(5.6, 4.8), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    _draw_skill(ax, result, three_d=True)
+    _draw_skill(ax, result)
     ax.set_xlabel("x [m]", fontsize=8)
     ax.set_ylabel("y [m]", fontsize=8)
     ax.set_zlabel("z [m]", fontsize=8)
     ax.tick_params(labelsize=7)
+    via = ", via points o" if via_nodes_of(result.task.dataset) else ""
     ax.set_title(f"{result.task.skill}, MCCB ({_PROTOCOL_NOTE[protocol]})\n"
-                 "demonstrations grey, reproductions blue, GMR mean dashed red", fontsize=9)
+                 f"demonstrations grey, reproductions blue, GMR mean dashed red{via}", fontsize=8)
     _save(fig, path, dpi)
 
 

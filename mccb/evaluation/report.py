@@ -38,11 +38,17 @@ __all__ = [
     "write_weights",
     "markdown_tables",
     "summary_markdown",
+    "TABLES_BEGIN",
+    "TABLES_END",
     "dataset_counts",
     "weights_columns",
     "METRIC_LABELS",
     "METHOD_LABELS",
 ]
+
+#: Comments around the tables in ``summary.md`` (invisible when rendered), for tools that copy them.
+TABLES_BEGIN = "<!-- tables:begin -->"
+TABLES_END = "<!-- tables:end -->"
 
 PER_DEMO_COLUMNS: tuple[str, ...] = ("dataset", "skill", "demo", "method", "metric", "value")
 SUMMARY_COLUMNS: tuple[str, ...] = ("dataset", "method", "metric", "mean", "median", "std", "n")
@@ -238,7 +244,10 @@ def summary_markdown(
         "5-point moving average, 5 Gaussian components; every reproduction under its demonstration's "
         "start and goal (picking: also the via points at nodes 31 and 64) and scored against it.",
         "",
+        TABLES_BEGIN,
         markdown_tables(rows, "##", dataset_counts(results)),
+        TABLES_END,
+        "",
         "Cells: mean ± sample standard deviation over every demonstration (LASA: over all shapes); "
         "the lowest mean of each metric in bold. Units: LASA in the dataset's units, RAIL in "
         "metres (SSE and SEA squared). SSE, SEA: kinematic (time-aligned); DTWD, FD: geometric. "
