@@ -1,0 +1,1 @@
+"""MJCF models shipped with mccb's simulator (installed as the package ``sim.assets``)."""

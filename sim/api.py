@@ -1,0 +1,138 @@
+"""One call from a trajectory to a validated rollout: :func:`track`.
+
+Example (picking, scene inferred from the trajectory: magnets at the via nodes)::
+
+    import numpy as np
+    import sim
+
+    X = np.load("reproduction.npy")            # (T, 3), picking frame = Panda base frame
+    result = sim.track(X, skill="picking", via_nodes=[31, 64], video="out.mp4")
+    print(result.success, result.report["via_points"])
+
+Example (a scene from explicit prop positions, as a demonstrator would build it)::
+
+    from sim.skills import PickingLayout
+
+    layout = PickingLayout(start=(0.45, -0.2, 0.35),
+                           magnets=((0.70, -0.05, 0.16), (0.60, 0.08, 0.08)),
+                           place=(0.60, 0.22, 0.17))
+    targets = layout.targets()                 # start, goal, via: what X must hit
+    result = sim.track(X, layout=layout, via_nodes=[31, 64])
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from sim.exceptions import InvalidInputError, InvalidViaNodesError
+from sim.report import build_report
+from sim.scene import Scene
+from sim.skills import SkillLayout, check_via_nodes, layout_class
+from sim.tracker import Rollout, Tracker, TrackerConfig
+from sim.trajectory import TimedTrajectory, validate_trajectory
+
+
+@dataclass
+class TrackResult:
+    """Outcome of :func:`track`: ``success`` and the JSON ``report``, plus the live objects."""
+
+    success: bool
+    report: dict[str, Any]
+    layout: SkillLayout
+    scene: Scene
+    rollout: Rollout
+
+
+def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] | None = None, *,
+          layout: SkillLayout | None = None, duration: float | None = None,
+          video: str | Path | None = None, report: str | Path | None = None,
+          camera: str = "front", robot_xml: str | Path | None = None, via_tolerance: float = 0.01,
+          width: int = 640, height: int = 480, fps: int = 30,
+          tracker_config: TrackerConfig | None = None) -> TrackResult:
+    """Track the tool path ``X`` with the Panda in a skill's scene and validate it.
+
+    Args:
+        X: ``(T, 3)`` tool-centre trajectory in the skill's frame (m).
+        skill: ``"picking"``, ``"pressing"`` or ``"pushing"``; may be omitted with ``layout``.
+        via_nodes: node indices that must pass through the via points (picking: two;
+            pressing: none or one, the first peg; pushing: none).
+        layout: the scene's props; when omitted they are laid out from ``X``
+            (:meth:`~sim.skills.base.SkillLayout.from_trajectory`). With a layout the via
+            targets are the layout's :meth:`~sim.skills.base.SkillLayout.via_points`.
+        duration: seconds over which ``X`` is tracked (default from its length at
+            0.12 m/s, at least 2 s).
+        video: write an MP4 of the rollout here.
+        report: write the JSON report here.
+        camera: camera name for the video (``front``, ``side``, ``top``).
+        robot_xml: a Panda MJCF (e.g. Menagerie's); default the embedded model.
+        via_tolerance: via point hit tolerance (m).
+        width, height, fps: video format.
+        tracker_config: tracker parameters.
+
+    Raises:
+        InvalidInputError (a ``ValueError``): bad trajectory, via nodes, skill, camera,
+            layout or robot file; nothing is simulated then.
+    """
+    X = validate_trajectory(X)
+    if layout is None:
+        if skill is None:
+            raise InvalidInputError("give a skill name or a layout")
+        cls = layout_class(skill)
+        nodes = check_via_nodes(via_nodes, len(X))
+        layout = cls.from_trajectory(X, nodes)
+        targets = X[nodes] if nodes else np.zeros((0, 3))
+    else:
+        if skill is not None and skill != layout.skill:
+            raise InvalidInputError(f"skill {skill!r} does not match the layout's skill {layout.skill!r}")
+        layout_class(layout.skill)
+        targets = layout.via_points().reshape(-1, 3)
+        nodes = check_via_nodes(via_nodes, len(X), expected=len(targets))
+    if not (np.isfinite(via_tolerance) and via_tolerance > 0):
+        raise InvalidInputError(f"via_tolerance must be a positive distance, got {via_tolerance}")
+    timed_skill = TimedTrajectory(X, duration)
+    scene = Scene(layout, robot_xml=robot_xml)
+    renderer = None
+    if video is not None:
+        from sim.render import VideoRenderer
+
+        scene.camera_id(camera)  # bad camera: fail before simulating
+        renderer = VideoRenderer(scene, video, width=width, height=height, fps=fps, camera=camera)
+    tracker = Tracker(scene, tracker_config)
+    timed_base = TimedTrajectory(layout.frame.to_base(X), timed_skill.duration)
+    monitor = layout.monitor(scene)
+    on_tick = None
+    if renderer is not None:
+        renderer.set_paths(planned=timed_base.nodes, via_targets=layout.frame.to_base(targets),
+                           via_windows=[_window(timed_skill, n) for n in nodes], tolerance=via_tolerance)
+        on_tick = renderer.on_tick
+    try:
+        rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=on_tick)
+    finally:
+        if renderer is not None:
+            renderer.close()
+    success, figures = monitor.result()
+    rep = build_report(
+        layout=layout, trajectory_skill=X, trajectory=timed_skill, rollout=rollout,
+        task_success=success, task_figures=figures, via_nodes=nodes, via_targets=targets,
+        via_tolerance=via_tolerance, reach_tolerance=tracker.config.reach_tolerance,
+        control_dt=tracker.config.control_dt, robot_model=str(scene.robot.source),
+        video=None if video is None else str(video),
+    )
+    if report is not None:
+        Path(report).write_text(json.dumps(rep, indent=2) + "\n")
+    return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout)
+
+
+def _window(trajectory: TimedTrajectory, node: int) -> tuple[float, float]:
+    from sim.report import via_window
+
+    return via_window(trajectory, node)
+
+
+__all__ = ["TrackResult", "track", "InvalidViaNodesError"]

@@ -1,0 +1,193 @@
+"""Offscreen rendering of rollouts to MP4, with path overlays.
+
+:class:`VideoRenderer` renders the scene from a named camera with :class:`mujoco.Renderer`
+(headless OpenGL: ``MUJOCO_GL=egl`` unless the user chose a backend, falling back to
+OSMesa when EGL cannot start) and streams frames to an H.264 MP4 through imageio-ffmpeg.
+Overlays, drawn into the scene each frame (base frame):
+
+* the planned tool path (the trajectory's nodes), a thin yellow line;
+* the via points, spheres of the hit tolerance's radius, red until the tool has come
+  within the tolerance during the via point's time window, then green;
+* the achieved tool path so far, a blue line.
+
+Example::
+
+    from sim.scene import Scene
+    scene = Scene()
+    with VideoRenderer(scene, "out.mp4", camera="side") as video:
+        video.capture()          # one frame of the current state
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
+
+import mujoco
+import numpy as np
+
+from sim.exceptions import InvalidInputError, RenderingUnavailableError
+from sim.scene import Scene
+
+PLANNED_RGBA = np.array([1.0, 0.85, 0.1, 1.0], dtype=np.float32)
+ACHIEVED_RGBA = np.array([0.1, 0.45, 1.0, 1.0], dtype=np.float32)
+VIA_MISS_RGBA = np.array([0.95, 0.15, 0.1, 0.55], dtype=np.float32)
+VIA_HIT_RGBA = np.array([0.1, 0.9, 0.2, 0.65], dtype=np.float32)
+LINE_WIDTH_PX = 3.0
+#: At most this many segments of the achieved path are drawn.
+MAX_PATH_SEGMENTS = 600
+
+
+def _use_osmesa() -> None:
+    from mujoco import osmesa
+    from mujoco.rendering.classic import gl_context
+
+    gl_context.GLContext = osmesa.GLContext
+
+
+def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """A :class:`mujoco.Renderer` on EGL (or the user's ``MUJOCO_GL``), else OSMesa.
+
+    Raises:
+        RenderingUnavailableError: neither backend could create an OpenGL context.
+    """
+    first_error: Exception | None = None
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # the backends raise various types
+        first_error = exc
+    try:
+        _use_osmesa()
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:
+        raise RenderingUnavailableError(
+            f"cannot start offscreen OpenGL: MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r} failed "
+            f"({first_error}) and OSMesa failed ({exc}); install Mesa's EGL (libegl1, "
+            "libgl1-mesa-dri) or OSMesa (libosmesa6)"
+        ) from None
+
+
+class VideoRenderer:
+    """Renders frames of ``scene`` from ``camera`` and writes them to ``path`` (MP4).
+
+    Args:
+        scene: the scene whose ``data`` is drawn.
+        path: output MP4 file, or ``None`` to only render (:meth:`capture` returns frames).
+        width, height: frame size in pixels (even numbers).
+        fps: frames per second of the video; during a rollout one frame is rendered per
+            ``1/fps`` seconds of simulated time.
+        camera: a camera name of the scene.
+    """
+
+    def __init__(self, scene: Scene, path: str | Path | None = None, *, width: int = 640,
+                 height: int = 480, fps: int = 30, camera: str = "front"):
+        if width < 16 or height < 16 or width % 2 or height % 2:
+            raise InvalidInputError(f"video size must be even and at least 16x16 pixels, got {width}x{height}")
+        if not (isinstance(fps, int) and fps > 0):
+            raise InvalidInputError(f"fps must be a positive integer, got {fps!r}")
+        self.scene = scene
+        self.camera_id = scene.camera_id(camera)
+        self.width, self.height, self.fps = width, height, fps
+        self.path = None if path is None else Path(path)
+        self.renderer = make_renderer(scene.model, width, height)
+        self._writer = None
+        self.frames_written = 0
+        self._next_t = 0.0
+        self._planned = np.zeros((0, 3))
+        self._via = np.zeros((0, 3))
+        self._windows: list[tuple[float, float]] = []
+        self._via_hit: list[bool] = []
+        self._tolerance = 0.01
+        self._achieved: list[np.ndarray] = []
+
+    # -- overlays -----------------------------------------------------------------------
+    def set_paths(self, planned: np.ndarray, via_targets: np.ndarray | None = None,
+                  via_windows: Sequence[tuple[float, float]] = (), tolerance: float = 0.01) -> None:
+        """Planned path (T, 3) and via targets (k, 3), base frame, with their time windows."""
+        self._planned = np.asarray(planned, float).reshape(-1, 3)
+        self._via = np.zeros((0, 3)) if via_targets is None else np.asarray(via_targets, float).reshape(-1, 3)
+        self._windows = list(via_windows)
+        self._via_hit = [False] * len(self._via)
+        self._tolerance = tolerance
+
+    def _add_geom(self, gtype: int, size, pos, rgba) -> mujoco.MjvGeom | None:
+        scn = self.renderer.scene
+        if scn.ngeom >= scn.maxgeom:
+            return None
+        g = scn.geoms[scn.ngeom]
+        mujoco.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float),
+                            np.eye(3).reshape(-1), rgba)
+        scn.ngeom += 1
+        return g
+
+    def _add_polyline(self, points: np.ndarray, rgba: np.ndarray) -> None:
+        scn = self.renderer.scene
+        for a, b in zip(points[:-1], points[1:]):
+            if scn.ngeom >= scn.maxgeom:
+                return
+            g = scn.geoms[scn.ngeom]
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).reshape(-1), rgba)
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, LINE_WIDTH_PX, a, b)
+            scn.ngeom += 1
+
+    def _draw_overlays(self) -> None:
+        if len(self._planned) > 1:
+            self._add_polyline(self._planned, PLANNED_RGBA)
+        for p, hit in zip(self._via, self._via_hit):
+            self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [self._tolerance, 0, 0], p,
+                           VIA_HIT_RGBA if hit else VIA_MISS_RGBA)
+        if len(self._achieved) > 1:
+            pts = np.asarray(self._achieved)
+            if len(pts) > MAX_PATH_SEGMENTS:
+                pts = pts[np.linspace(0, len(pts) - 1, MAX_PATH_SEGMENTS + 1).astype(int)]
+            self._add_polyline(pts, ACHIEVED_RGBA)
+
+    # -- frames -------------------------------------------------------------------------
+    def capture(self) -> np.ndarray:
+        """Render the scene's current state with overlays; write it when a path is set."""
+        self.renderer.update_scene(self.scene.data, camera=self.camera_id)
+        self._draw_overlays()
+        frame = self.renderer.render()
+        if self.path is not None:
+            self._write(frame)
+        return frame
+
+    def _write(self, frame: np.ndarray) -> None:
+        if self._writer is None:
+            import imageio_ffmpeg
+
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = imageio_ffmpeg.write_frames(
+                str(self.path), (self.width, self.height), fps=self.fps, codec="libx264",
+                pix_fmt_out="yuv420p", quality=7, macro_block_size=2, output_params=["-preset", "veryfast"],
+            )
+            self._writer.send(None)
+        self._writer.send(np.ascontiguousarray(frame))
+        self.frames_written += 1
+
+    def on_tick(self, k: int, t: float, rollout) -> None:
+        """Tracker callback: update overlays every tick, render one frame per ``1/fps`` s."""
+        p = rollout.achieved[k]
+        for i, (target, (lo, hi)) in enumerate(zip(self._via, self._windows)):
+            if not self._via_hit[i] and lo - 1e-9 <= t <= hi + 1e-9 and np.linalg.norm(p - target) <= self._tolerance:
+                self._via_hit[i] = True
+        if t + 1e-9 >= self._next_t:
+            self._achieved.append(p.copy())
+            self.capture()
+            self._next_t += 1.0 / self.fps
+
+    def close(self) -> None:
+        """Finish the MP4 file and free the OpenGL context."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+
+    def __enter__(self) -> "VideoRenderer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

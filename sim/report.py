@@ -1,0 +1,145 @@
+"""The validation report of a tracked rollout (a JSON-ready dict).
+
+Schema ``mccb.sim.report/1`` (lengths in metres, angles in radians, times in seconds;
+points in the **skill frame** unless the key says ``_base``):
+
+=============================  ==========================================================
+key                            meaning
+=============================  ==========================================================
+``schema``                     ``"mccb.sim.report/1"``
+``skill``                      ``"picking"``, ``"pressing"`` or ``"pushing"``
+``success``                    the skill's task predicate held and the physics stayed
+                               stable (see ``task``)
+``task``                       the predicate's own figures (per skill: magnets captured
+                               and lifted; pegs' pressed fractions; lid's gap to closed)
+``via_points``                 list of ``{node, target, min_distance_m, hit, time_s,
+                               window_s}``: closest approach of the tool to ``target``
+                               within ``window_s`` around the node's time; ``hit`` when
+                               ``min_distance_m <= via_tolerance_m``
+``via_tolerance_m``            hit tolerance (default 0.01)
+``all_via_points_hit``         every via point hit
+``goal_error_m``               distance from the tool's final position to the goal
+``start_error_m``              distance from the tool's initial position to the start
+``tracking_rmse_m``            RMS over control ticks of achieved minus commanded tool
+                               position (same instant)
+``max_tracking_error_m``       largest such error
+``max_joint_limit_violation``  largest excursion of an arm joint beyond its limits (rad)
+``unreachable_nodes``          nodes the arm's kinematics cannot reach (the IK reference
+                               misses them by more than ``reach_tolerance_m``)
+``contacts``                   ``{hand_table, arm_table, hand_props, arm_props}`` each
+                               ``{in_contact_s, first_contact_time_s, max_normal_force_n}``
+``physics_warnings``           MuJoCo warning name -> count (empty when clean)
+``unstable``                   the simulation diverged (NaN state or bad acceleration)
+``duration_s``                 duration of the commanded trajectory
+``n_nodes``, ``control_dt_s``  trajectory nodes; control period
+``layout``                     the scene's layout (skill frame, prop positions)
+``robot_model``                path of the robot MJCF used
+``video``                      path of the rendered video, or ``null``
+=============================  ==========================================================
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from sim.skills.base import SkillLayout
+from sim.trajectory import TimedTrajectory
+from sim.tracker import Rollout
+
+SCHEMA = "mccb.sim.report/1"
+#: Half-width of a via point's time window: at least this many seconds ...
+VIA_WINDOW_MIN_S = 0.25
+#: ... and at least this many node spacings.
+VIA_WINDOW_NODES = 2.0
+#: Keys every report has.
+REQUIRED_KEYS = (
+    "schema", "skill", "success", "task", "via_points", "via_tolerance_m", "all_via_points_hit",
+    "goal_error_m", "start_error_m", "tracking_rmse_m", "max_tracking_error_m",
+    "max_joint_limit_violation", "unreachable_nodes", "contacts", "physics_warnings", "unstable",
+    "duration_s", "n_nodes", "control_dt_s", "layout", "robot_model", "video",
+)
+
+
+def via_window(trajectory: TimedTrajectory, node: int) -> tuple[float, float]:
+    """The time window (s) in which a via point at ``node`` may be hit."""
+    spacing = trajectory.duration / (trajectory.n_nodes - 1)
+    half = max(VIA_WINDOW_MIN_S, VIA_WINDOW_NODES * spacing)
+    t = trajectory.node_time(node)
+    return max(0.0, t - half), min(trajectory.duration, t + half)
+
+
+def via_point_checks(rollout: Rollout, trajectory: TimedTrajectory, layout: SkillLayout,
+                     nodes: Sequence[int], targets: np.ndarray, tolerance: float) -> list[dict[str, Any]]:
+    """Closest approach of the achieved tool path to each via target in its window."""
+    out = []
+    targets_base = layout.frame.to_base(np.asarray(targets, float).reshape(-1, 3))
+    for node, target, target_b in zip(nodes, np.asarray(targets).reshape(-1, 3), targets_base):
+        lo, hi = via_window(trajectory, node)
+        window = (rollout.times >= lo - 1e-9) & (rollout.times <= hi + 1e-9)
+        dist = np.linalg.norm(rollout.achieved[window] - target_b, axis=1)
+        finite = np.isfinite(dist)
+        if finite.any():
+            k = int(np.nanargmin(np.where(finite, dist, np.inf)))
+            dmin, tmin = float(dist[k]), float(rollout.times[window][k])
+        else:
+            dmin, tmin = float("inf"), None
+        out.append({"node": int(node), "target": [round(float(v), 6) for v in target],
+                    "min_distance_m": round(dmin, 6) if np.isfinite(dmin) else None,
+                    "hit": bool(np.isfinite(dmin) and dmin <= tolerance),
+                    "time_s": tmin, "window_s": [round(lo, 4), round(hi, 4)]})
+    return out
+
+
+def unreachable_nodes(rollout: Rollout, trajectory: TimedTrajectory, tolerance: float) -> list[int]:
+    """Nodes whose commanded position the IK reference misses by more than ``tolerance``."""
+    out = []
+    for n in range(trajectory.n_nodes):
+        k = int(np.argmin(np.abs(rollout.times - trajectory.node_time(n))))
+        if np.linalg.norm(rollout.reference_tcp[k] - rollout.planned[k]) > tolerance:
+            out.append(n)
+    return out
+
+
+def build_report(*, layout: SkillLayout, trajectory_skill: np.ndarray, trajectory: TimedTrajectory,
+                 rollout: Rollout, task_success: bool, task_figures: dict[str, Any],
+                 via_nodes: Sequence[int], via_targets: np.ndarray, via_tolerance: float,
+                 reach_tolerance: float, control_dt: float, robot_model: str,
+                 video: str | None = None) -> dict[str, Any]:
+    """Assemble the report dict (see the module doc for the schema)."""
+    vias = via_point_checks(rollout, trajectory, layout, via_nodes, via_targets, via_tolerance)
+    active = rollout.times <= trajectory.duration + 1e-9
+    err = np.linalg.norm(rollout.achieved[active] - rollout.planned[active], axis=1)
+    finite = np.isfinite(err)
+    rmse = float(np.sqrt(np.mean(err[finite] ** 2))) if finite.any() else float("nan")
+    goal_b = layout.frame.to_base(layout.goal)
+    start_b = layout.frame.to_base(layout.start)
+    final = rollout.achieved[-1]
+    goal_error = float(np.linalg.norm(final - goal_b)) if np.all(np.isfinite(final)) else None
+    start_error = float(np.linalg.norm(rollout.achieved[0] - start_b))
+    return {
+        "schema": SCHEMA,
+        "skill": layout.skill,
+        "success": bool(task_success and not rollout.unstable),
+        "task": task_figures,
+        "via_points": vias,
+        "via_tolerance_m": via_tolerance,
+        "all_via_points_hit": all(v["hit"] for v in vias),
+        "goal_error_m": None if goal_error is None else round(goal_error, 6),
+        "start_error_m": round(start_error, 6),
+        "tracking_rmse_m": round(rmse, 6),
+        "max_tracking_error_m": round(float(np.nanmax(err)), 6) if finite.any() else None,
+        "max_joint_limit_violation": round(rollout.max_joint_limit_violation(), 6),
+        "unreachable_nodes": unreachable_nodes(rollout, trajectory, reach_tolerance),
+        "reach_tolerance_m": reach_tolerance,
+        "contacts": rollout.contacts,
+        "physics_warnings": rollout.warnings,
+        "unstable": bool(rollout.unstable),
+        "duration_s": round(trajectory.duration, 6),
+        "n_nodes": int(len(trajectory_skill)),
+        "control_dt_s": control_dt,
+        "layout": layout.to_dict(),
+        "robot_model": robot_model,
+        "video": video,
+    }

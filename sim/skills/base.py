@@ -1,0 +1,144 @@
+"""What every skill provides: a task frame, a scene layout and a task monitor.
+
+A **layout** (a frozen dataclass, one per skill) holds the prop positions and the start
+pose *in the skill's own frame*; it can be written by hand (e.g. by a demonstrator that
+randomises scenes) or inferred from a trajectory with :meth:`SkillLayout.from_trajectory`
+(what ``mccb sim track`` does). A layout tells a caller what a reproduction must do in
+its scene: :attr:`SkillLayout.start`, :attr:`SkillLayout.goal` and
+:meth:`SkillLayout.via_points`, all in the skill frame (use :attr:`SkillLayout.frame`
+to map them to the Panda base frame).
+
+A **monitor** (built by :meth:`SkillLayout.monitor` for a compiled scene) is called once
+per control step while the arm moves (e.g. to capture magnets) and finally reports the
+task predicate and its figures.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+
+import numpy as np
+from dm_control import mjcf
+
+from sim.exceptions import InvalidLayoutError, InvalidViaNodesError
+from sim.frames import TaskFrame
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sim.robot import Robot
+    from sim.scene import Scene
+
+Vec3 = tuple[float, float, float]
+
+
+def vec3(value: Any, name: str) -> Vec3:
+    """Return ``value`` as a finite 3-tuple of floats or raise :class:`InvalidLayoutError`."""
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InvalidLayoutError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def check_via_nodes(via_nodes: Sequence[int] | None, n_nodes: int, expected: int | None = None) -> list[int]:
+    """Validate via node indices against a trajectory of ``n_nodes`` nodes.
+
+    Raises:
+        InvalidViaNodesError: a node is not an integer in ``[1, n_nodes - 2]`` (start and
+            goal are not via points), nodes repeat or are not increasing, or the count is
+            not ``expected``.
+    """
+    nodes = [] if via_nodes is None else list(via_nodes)
+    out = []
+    for n in nodes:
+        if isinstance(n, bool) or not float(n).is_integer():
+            raise InvalidViaNodesError(f"via node {n!r} is not an integer")
+        n = int(n)
+        if not 0 < n < n_nodes - 1:
+            raise InvalidViaNodesError(
+                f"via node {n} is out of range: a trajectory of {n_nodes} nodes has via nodes 1..{n_nodes - 2}"
+            )
+        out.append(n)
+    if any(b <= a for a, b in zip(out, out[1:])):
+        raise InvalidViaNodesError(f"via nodes must be strictly increasing, got {out}")
+    if expected is not None and len(out) != expected:
+        raise InvalidViaNodesError(f"this skill needs exactly {expected} via node(s), got {len(out)}: {out}")
+    return out
+
+
+class TaskMonitor(abc.ABC):
+    """Watches a rollout of one scene; ``step`` is called after every control step."""
+
+    def step(self, t: float) -> None:  # noqa: B027 - optional hook
+        """Update the monitor at simulation time ``t`` (s)."""
+
+    @abc.abstractmethod
+    def result(self) -> tuple[bool, dict[str, Any]]:
+        """Return ``(success, figures)``: the task predicate and its JSON-ready figures."""
+
+
+@dataclass(frozen=True)
+class SkillLayout(abc.ABC):
+    """Base of the per-skill layouts (see module doc). Coordinates in the skill frame (m)."""
+
+    #: Skill name, e.g. ``"picking"``.
+    skill: ClassVar[str]
+    #: The skill frame in the Panda base frame.
+    frame: ClassVar[TaskFrame]
+    #: Number of via points a reproduction must hit in this skill's scenes.
+    n_via: ClassVar[int]
+
+    start: Vec3
+
+    @property
+    @abc.abstractmethod
+    def goal(self) -> np.ndarray:
+        """Where a reproduction must end, skill frame, shape (3,)."""
+
+    @abc.abstractmethod
+    def via_points(self) -> np.ndarray:
+        """The points a reproduction must pass through, in order, skill frame, shape (n_via, 3)."""
+
+    @classmethod
+    @abc.abstractmethod
+    def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "SkillLayout":
+        """Lay the props out so that the trajectory ``X`` (T, 3), skill frame, does the task."""
+
+    @abc.abstractmethod
+    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
+        """Add this layout's props (bodies, joints, equalities) to a scene's MJCF."""
+
+    @abc.abstractmethod
+    def monitor(self, scene: "Scene") -> TaskMonitor:
+        """Build the task monitor for a compiled scene that holds these props."""
+
+    def targets(self) -> dict[str, np.ndarray]:
+        """``{"start", "goal", "via"}`` in the skill frame: what a reproduction must hit."""
+        return {"start": np.asarray(self.start, float), "goal": np.asarray(self.goal, float),
+                "via": np.asarray(self.via_points(), float).reshape(-1, 3)}
+
+    def targets_in_base(self) -> dict[str, np.ndarray]:
+        """:meth:`targets` mapped to the Panda base frame."""
+        return {k: self.frame.to_base(v) for k, v in self.targets().items()}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description of the layout (skill, frame and prop positions)."""
+        d = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+        return {"skill": self.skill, "frame": {"yaw_rad": self.frame.yaw, "origin_m": list(self.frame.origin)},
+                **_jsonify(d)}
+
+    def table_z(self) -> float:
+        """Height of the table top in the skill frame (m)."""
+        return -float(self.frame.origin[2])
+
+
+def _jsonify(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonify(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonify(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -1,0 +1,204 @@
+"""Picking: collect two magnets from their blocks and carry them to a place point.
+
+**Task frame**: the Panda base frame itself (the RAIL picking recordings are in the
+robot's base frame): ``yaw = 0``, origin ``(0, 0, 0)``; the table top is ``z = 0``.
+
+**Props**: two blocks standing on the table, each with a magnet disc (radius 0.02 m,
+0.008 m thick) on top. The layout gives each magnet's *top centre*; that is the grasp
+point, i.e. the via point the tool centre must reach. The RAIL demonstrations put the
+magnets at about (0.74, -0.04, 0.16) and (0.62, 0.08, 0.08) m; layouts are accepted
+anywhere on the table with magnet tops between 0.02 and 0.45 m and the two blocks at
+least 0.07 m apart.
+
+**Capture** is magnetic: a magnet is captured when a hand geom (or an already held
+magnet) comes within :data:`CAPTURE_RANGE` of it (contact detected through the magnet
+geom's margin, no force in that band). Capture activates a weld equality between the
+hand and the magnet that draws it onto the side of the fingers (its "slot" on the hand),
+where it rides out of the way of the next pick; a held magnet no longer collides.
+
+**Predicate**: success when both magnets are captured and *lifted*: after its capture
+the tool rose at least :data:`MIN_LIFT` above the magnet's resting top face (``lift_m``),
+and the magnet is still held (weld active, within 0.01 m of its slot) at the end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from sim.exceptions import InvalidLayoutError
+from sim.frames import TaskFrame
+from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
+from sim.trajectory import validate_trajectory
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sim.robot import Robot
+    from sim.scene import Scene
+
+MAGNET_RADIUS = 0.02
+MAGNET_THICKNESS = 0.008
+BLOCK_HALF = 0.03
+#: Magnetic capture distance (m) between the hand and a magnet.
+CAPTURE_RANGE = 0.004
+#: Minimum height (m) the tool must reach, after a capture, above the magnet's resting top
+#: face for the magnet to count as lifted off its block.
+MIN_LIFT = 0.01
+#: Slot poses of held magnets in the hand frame: (pos, quat wxyz), on either finger side.
+SLOTS = (
+    ((0.0105 + MAGNET_THICKNESS / 2 + 0.001, 0.0, 0.085), (0.7071068, 0.0, 0.7071068, 0.0)),
+    (((-0.0105 - MAGNET_THICKNESS / 2 - 0.001), 0.0, 0.085), (0.7071068, 0.0, -0.7071068, 0.0)),
+)
+MAGNET_COLORS = ((0.85, 0.15, 0.15, 1.0), (0.15, 0.35, 0.85, 1.0))
+
+
+@dataclass(frozen=True)
+class PickingLayout(SkillLayout):
+    """Picking scene: ``start``, the two magnets' top centres, and the ``place`` (goal) point."""
+
+    skill: ClassVar[str] = "picking"
+    frame: ClassVar[TaskFrame] = TaskFrame(0.0, (0.0, 0.0, 0.0), "Panda base frame")
+    n_via: ClassVar[int] = 2
+
+    start: Vec3 = (0.45, -0.20, 0.35)
+    magnets: tuple[Vec3, Vec3] = ((0.70, -0.05, 0.16), (0.60, 0.08, 0.08))
+    place: Vec3 = (0.60, 0.22, 0.17)
+    magnet_radius: float = field(default=MAGNET_RADIUS)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", vec3(self.start, "start"))
+        object.__setattr__(self, "place", vec3(self.place, "place"))
+        if len(self.magnets) != 2:
+            raise InvalidLayoutError(f"picking needs exactly 2 magnets, got {len(self.magnets)}")
+        mags = tuple(vec3(m, f"magnets[{i}]") for i, m in enumerate(self.magnets))
+        object.__setattr__(self, "magnets", mags)
+        for i, (x, y, z) in enumerate(mags):
+            if not 0.02 <= z <= 0.45:
+                raise InvalidLayoutError(f"magnet {i} top z={z:.3f} m is outside [0.02, 0.45] m above the table")
+            if not (-0.20 <= x <= 1.0 and -0.65 <= y <= 0.65):
+                raise InvalidLayoutError(f"magnet {i} at ({x:.3f}, {y:.3f}) is off the table")
+            if np.hypot(x, y) < 0.25:
+                raise InvalidLayoutError(f"magnet {i} at ({x:.3f}, {y:.3f}) is inside the robot's base footprint")
+        gap = np.hypot(mags[0][0] - mags[1][0], mags[0][1] - mags[1][1])
+        if gap < 2 * BLOCK_HALF + 0.01:
+            raise InvalidLayoutError(f"the magnets' blocks overlap: centres {gap:.3f} m apart, need >= 0.07 m")
+
+    @property
+    def goal(self) -> np.ndarray:
+        return np.asarray(self.place, float)
+
+    def via_points(self) -> np.ndarray:
+        return np.asarray(self.magnets, float)
+
+    @classmethod
+    def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "PickingLayout":
+        """Magnets at the two via nodes, start and place at the path's ends."""
+        X = validate_trajectory(X)
+        nodes = check_via_nodes(via_nodes, len(X), expected=2)
+        return cls(start=tuple(X[0]), magnets=(tuple(X[nodes[0]]), tuple(X[nodes[1]])), place=tuple(X[-1]))
+
+    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
+        hand = robot.mjcf_model.find("body", robot.spec.hand_body)
+        table = self.table_z()
+        for i, (x, y, z) in enumerate(self.magnets):
+            block_h = z - MAGNET_THICKNESS - table
+            arena.worldbody.add(
+                "geom", name=f"block_{i}", type="box", size=[BLOCK_HALF, BLOCK_HALF, block_h / 2],
+                pos=[x, y, table + block_h / 2], rgba=[0.78, 0.78, 0.74, 1.0], contype=1, conaffinity=3,
+            )
+            body = arena.worldbody.add("body", name=f"magnet_{i}", pos=[x, y, z - MAGNET_THICKNESS / 2])
+            body.add("freejoint", name=f"magnet_{i}_free")
+            body.add(
+                "geom", name=f"magnet_{i}", type="cylinder", size=[self.magnet_radius, MAGNET_THICKNESS / 2],
+                mass=0.02, rgba=list(MAGNET_COLORS[i]), contype=1, conaffinity=3,
+                margin=CAPTURE_RANGE, gap=CAPTURE_RANGE, friction=[0.9, 0.01, 0.001],
+            )
+            pos, quat = SLOTS[i]
+            arena.equality.add(
+                "weld", name=f"magnet_{i}_weld", body1=hand, body2=body, active=False,
+                relpose=[*pos, *quat], solref=[0.02, 1.0],
+            )
+
+    def monitor(self, scene: "Scene") -> "PickingMonitor":
+        return PickingMonitor(scene)
+
+
+class PickingMonitor(TaskMonitor):
+    """Captures magnets on touch and checks they are lifted (see module doc)."""
+
+    def __init__(self, scene: "Scene"):
+        m = scene.model
+        self.scene = scene
+        self.magnet_geoms = [m.geom(f"magnet_{i}").id for i in range(2)]
+        self.magnet_bodies = [m.body(f"magnet_{i}").id for i in range(2)]
+        self.welds = [m.equality(f"magnet_{i}_weld").id for i in range(2)]
+        self.hand_geoms = set(int(g) for g in scene.index.hand_geoms)
+        self.held: list[bool] = [False, False]
+        self.capture_time: list[float | None] = [None, None]
+        self.capture_z: list[float | None] = [None, None]
+        self.max_z_after: list[float] = [-np.inf, -np.inf]
+        self.rest = [scene.data.xpos[b].copy() for b in self.magnet_bodies]
+        self.rest_top_z = [float(r[2]) + MAGNET_THICKNESS / 2 for r in self.rest]
+        self._restore = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g])) for g in self.magnet_geoms]
+
+    def _toucher(self, other: int) -> bool:
+        if other in self.hand_geoms:
+            return True
+        return any(h and other == g for h, g in zip(self.held, self.magnet_geoms))
+
+    def step(self, t: float) -> None:
+        m, d = self.scene.model, self.scene.data
+        tcp_z = float(d.site_xpos[self.scene.index.tcp_site][2])
+        for k in range(d.ncon):
+            c = d.contact[k]
+            for i, g in enumerate(self.magnet_geoms):
+                if self.held[i]:
+                    continue
+                if c.geom1 == g and self._toucher(c.geom2) or c.geom2 == g and self._toucher(c.geom1):
+                    if c.dist <= CAPTURE_RANGE:
+                        self._capture(i, t, tcp_z)
+        for i in range(2):
+            if self.held[i]:
+                self.max_z_after[i] = max(self.max_z_after[i], tcp_z)
+
+    def _capture(self, i: int, t: float, tcp_z: float) -> None:
+        m, d = self.scene.model, self.scene.data
+        d.eq_active[self.welds[i]] = 1
+        m.geom_contype[self.magnet_geoms[i]] = 0
+        m.geom_conaffinity[self.magnet_geoms[i]] = 0
+        self.held[i] = True
+        self.capture_time[i] = t
+        self.capture_z[i] = tcp_z
+        self.max_z_after[i] = tcp_z
+
+    def _slot_error(self, i: int) -> float:
+        d = self.scene.data
+        hand = self.scene.index.hand_body
+        pos, _ = SLOTS[i]
+        want = d.xpos[hand] + d.xmat[hand].reshape(3, 3) @ np.asarray(pos)
+        return float(np.linalg.norm(d.xpos[self.magnet_bodies[i]] - want))
+
+    def result(self) -> tuple[bool, dict[str, Any]]:
+        d = self.scene.data
+        magnets = []
+        ok = True
+        for i in range(2):
+            captured = self.held[i]
+            lift = float(self.max_z_after[i] - self.rest_top_z[i]) if captured else 0.0
+            held_end = bool(captured and d.eq_active[self.welds[i]] and self._slot_error(i) < 0.01)
+            lifted = bool(captured and lift >= MIN_LIFT and held_end)
+            ok &= lifted
+            magnets.append({
+                "name": f"magnet_{i}",
+                "captured": bool(captured),
+                "capture_time_s": self.capture_time[i],
+                "lift_m": round(lift, 5),
+                "held_at_end": held_end,
+                "lifted": lifted,
+                "rest_position_m": [round(float(v), 5) for v in self.rest[i]],
+                "final_position_m": [round(float(v), 5) for v in d.xpos[self.magnet_bodies[i]]],
+            })
+        return bool(ok), {"magnets": magnets, "min_lift_m": MIN_LIFT, "capture_range_m": CAPTURE_RANGE}

@@ -1,0 +1,150 @@
+"""Pushing: slide a box's lid shut.
+
+**Task frame** (the RAIL pushing recordings are in the object's frame): rotated -90 deg
+about ``z`` from the Panda base frame, ``yaw = -pi/2``, origin ``(0.60, 0.35, 0.12)`` m:
+skill ``+y`` (the direction the lid closes) is base ``+x``, away from the robot, skill
+``x`` is base ``-y``. The table top is ``z = -0.12`` in this frame. In the RAIL data the
+tool ends at about (0.0, -0.095, -0.04).
+
+**Props**: a box whose lid slides along skill ``+y`` on a slide joint (friction loss and
+damping), open at the start. The layout gives ``push_end``, where the tool centre ends
+when the lid is shut (the goal); the lid's back face then sits :data:`PUSH_OFFSET` beyond
+it in ``+y``, its top :data:`LID_ABOVE` above it, and at the start the lid is open by
+``lid_travel`` (default 0.06 m) towards ``-y``, so the tool must come down behind it and
+push it shut. Layouts are accepted with ``push_end`` 0.04-0.35 m above the table and
+0.3-0.75 m from the Panda's axis.
+
+**Predicate**: the lid is within :data:`CLOSED_TOLERANCE` (0.01 m) of closed at the end.
+
+**Targets**: no via points; goal = ``push_end``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+
+import numpy as np
+from dm_control import mjcf
+
+from sim.exceptions import InvalidLayoutError
+from sim.frames import TaskFrame
+from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
+from sim.trajectory import validate_trajectory
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sim.robot import Robot
+    from sim.scene import Scene
+
+#: Lid back face beyond the tool centre when shut (m), about the fingertips' half-width.
+PUSH_OFFSET = 0.012
+#: Lid top above the tool centre at the end of the push (m).
+LID_ABOVE = 0.015
+LID_THICKNESS = 0.02
+LID_HALF_WIDTH = 0.08
+BOX_LENGTH = 0.16
+CLOSED_TOLERANCE = 0.01
+#: Dry friction (N) and viscous damping (N s/m) of the lid slide.
+LID_FRICTION, LID_DAMPING = 1.0, 5.0
+#: Horizontal clearance (m) between the descending tool and the open lid, used to infer travel.
+TOOL_CLEARANCE = 0.028
+
+
+@dataclass(frozen=True)
+class PushingLayout(SkillLayout):
+    """Pushing scene: ``start``, ``push_end`` (the goal) and the lid's opening ``lid_travel``."""
+
+    skill: ClassVar[str] = "pushing"
+    frame: ClassVar[TaskFrame] = TaskFrame(-np.pi / 2, (0.60, 0.35, 0.12), "object frame of the box")
+    n_via: ClassVar[int] = 0
+
+    start: Vec3 = (0.05, -0.40, 0.20)
+    push_end: Vec3 = (0.0, -0.095, -0.04)
+    lid_travel: float = 0.06
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", vec3(self.start, "start"))
+        object.__setattr__(self, "push_end", vec3(self.push_end, "push_end"))
+        if not 0.015 <= float(self.lid_travel) <= 0.12:
+            raise InvalidLayoutError(f"lid travel must be within [0.015, 0.12] m, got {self.lid_travel}")
+        h = self.push_end[2] - self.table_z()
+        if not 0.04 <= h <= 0.35:
+            raise InvalidLayoutError(f"push_end is {h:.3f} m above the table, need 0.04-0.35 m")
+        r = np.hypot(*self.frame.to_base(self.push_end)[:2])
+        if not 0.3 <= r <= 0.75:
+            raise InvalidLayoutError(f"push_end is {r:.3f} m from the Panda's axis, need 0.3-0.75 m")
+
+    @property
+    def goal(self) -> np.ndarray:
+        return np.asarray(self.push_end, float)
+
+    def via_points(self) -> np.ndarray:
+        return np.zeros((0, 3))
+
+    @property
+    def lid_top(self) -> float:
+        return self.push_end[2] + LID_ABOVE
+
+    @property
+    def lid_back_closed(self) -> float:
+        """Skill ``y`` of the lid's back face when shut."""
+        return self.push_end[1] + PUSH_OFFSET
+
+    @classmethod
+    def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "PushingLayout":
+        """Lid shut where the path ends; opened as far as the path's descent behind it allows."""
+        X = validate_trajectory(X)
+        check_via_nodes(via_nodes, len(X))
+        end = X[-1]
+        lid_top = end[2] + LID_ABOVE
+        above = np.nonzero(X[:, 2] > lid_top)[0]
+        low = X[above[-1] + 1:] if len(above) else X
+        back = end[1] + PUSH_OFFSET
+        room = back - (low[:, 1].min() + TOOL_CLEARANCE)
+        travel = float(min(0.06, room))
+        if travel < 0.015:
+            raise InvalidLayoutError(
+                f"the path comes down only {back - low[:, 1].min():.3f} m behind where it ends; "
+                "there is no room to open the lid"
+            )
+        return cls(start=tuple(X[0]), push_end=tuple(end), lid_travel=travel)
+
+    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
+        frame = self.frame
+        table = self.table_z()
+        x = self.push_end[0]
+        back = self.lid_back_closed
+        box_top = self.lid_top - LID_THICKNESS
+        box_c = [x, back + BOX_LENGTH / 2, (box_top + table) / 2]
+        box = arena.worldbody.add("body", name="box", pos=frame.to_base(box_c).tolist(), quat=frame.quat.tolist())
+        box.add("geom", name="box", type="box", size=[LID_HALF_WIDTH, BOX_LENGTH / 2, (box_top - table) / 2],
+                rgba=[0.55, 0.42, 0.30, 1.0], contype=1, conaffinity=3)
+        lid_c = [x, back - self.lid_travel + BOX_LENGTH / 2, box_top + LID_THICKNESS / 2]
+        lid = arena.worldbody.add("body", name="lid", pos=frame.to_base(lid_c).tolist(), quat=frame.quat.tolist())
+        lid.add("joint", name="lid_slide", type="slide", axis=[0, 1, 0], range=[0.0, self.lid_travel],
+                frictionloss=LID_FRICTION, damping=LID_DAMPING, armature=0.05)
+        lid.add("geom", name="lid", type="box", size=[LID_HALF_WIDTH, BOX_LENGTH / 2, LID_THICKNESS / 2],
+                mass=0.3, rgba=[0.2, 0.55, 0.35, 1.0], contype=1, conaffinity=3, friction=[0.8, 0.01, 0.001])
+        lid.add("geom", name="lid_handle", type="box", size=[0.02, 0.008, 0.004],
+                pos=[0, -BOX_LENGTH / 2 + 0.02, LID_THICKNESS / 2 + 0.004], rgba=[0.1, 0.1, 0.1, 1.0],
+                contype=0, conaffinity=0, mass=0.001)
+        arena.contact.add("exclude", body1=box, body2=lid)
+
+    def monitor(self, scene: "Scene") -> "PushingMonitor":
+        return PushingMonitor(scene, self.lid_travel)
+
+
+class PushingMonitor(TaskMonitor):
+    """Reads how far the lid is from shut."""
+
+    def __init__(self, scene: "Scene", travel: float):
+        m = scene.model
+        self.scene, self.travel = scene, travel
+        self.qadr = int(m.jnt_qposadr[m.joint("lid_slide").id])
+
+    def result(self) -> tuple[bool, dict[str, Any]]:
+        q = float(self.scene.data.qpos[self.qadr])
+        gap = self.travel - q
+        ok = gap <= CLOSED_TOLERANCE
+        return ok, {"lid_gap_m": round(gap, 5), "lid_travel_m": self.travel, "closed": bool(ok),
+                    "closed_tolerance_m": CLOSED_TOLERANCE}
