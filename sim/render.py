@@ -5,10 +5,11 @@
 OSMesa when EGL cannot start) and streams frames to an H.264 MP4 through imageio-ffmpeg.
 Overlays, drawn into the scene each frame (base frame):
 
-* the planned tool path (the trajectory's nodes), a thin yellow line;
+* the achieved tool path so far, a wide blue line;
+* the planned tool path (the trajectory's nodes), a thin yellow line, visible ahead of
+  the tool and wherever the achieved path departs from it;
 * the via points, spheres of the hit tolerance's radius, red until the tool has come
-  within the tolerance during the via point's time window, then green;
-* the achieved tool path so far, a blue line.
+  within the tolerance during the via point's time window, then green.
 
 Example::
 
@@ -121,27 +122,30 @@ class VideoRenderer:
         scn.ngeom += 1
         return g
 
-    def _add_polyline(self, points: np.ndarray, rgba: np.ndarray) -> None:
+    def _add_polyline(self, points: np.ndarray, rgba: np.ndarray, width: float = LINE_WIDTH_PX) -> None:
         scn = self.renderer.scene
         for a, b in zip(points[:-1], points[1:]):
             if scn.ngeom >= scn.maxgeom:
                 return
             g = scn.geoms[scn.ngeom]
             mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).reshape(-1), rgba)
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, LINE_WIDTH_PX, a, b)
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, a, b)
             scn.ngeom += 1
 
     def _draw_overlays(self) -> None:
+        # The achieved path goes first and wider: where it covers the plan the plan's
+        # fragments fail the depth test, so the plan shows ahead of the tool and wherever
+        # the tool strays from it.
+        if len(self._achieved) > 1:
+            pts = np.asarray(self._achieved)
+            if len(pts) > MAX_PATH_SEGMENTS:
+                pts = pts[np.linspace(0, len(pts) - 1, MAX_PATH_SEGMENTS + 1).astype(int)]
+            self._add_polyline(pts, ACHIEVED_RGBA, 2 * LINE_WIDTH_PX)
         if len(self._planned) > 1:
             self._add_polyline(self._planned, PLANNED_RGBA)
         for p, hit in zip(self._via, self._via_hit):
             self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [self._tolerance, 0, 0], p,
                            VIA_HIT_RGBA if hit else VIA_MISS_RGBA)
-        if len(self._achieved) > 1:
-            pts = np.asarray(self._achieved)
-            if len(pts) > MAX_PATH_SEGMENTS:
-                pts = pts[np.linspace(0, len(pts) - 1, MAX_PATH_SEGMENTS + 1).astype(int)]
-            self._add_polyline(pts, ACHIEVED_RGBA)
 
     # -- frames -------------------------------------------------------------------------
     def capture(self) -> np.ndarray:

@@ -79,10 +79,11 @@ def build_arena(robot: Robot, timestep: float = 0.002) -> mjcf.RootElement:
     arena.option.noslip_iterations = 0
     arena.visual.__getattr__("global").offwidth = 1280
     arena.visual.__getattr__("global").offheight = 960
-    arena.visual.quality.shadowsize = 2048
     arena.visual.headlight.ambient = [0.35, 0.35, 0.35]
     arena.visual.headlight.diffuse = [0.45, 0.45, 0.45]
     arena.visual.headlight.specular = [0.05, 0.05, 0.05]
+    arena.asset.add("texture", name="sky", type="skybox", builtin="gradient", width=64, height=64,
+                    rgb1=[0.55, 0.65, 0.78], rgb2=[0.12, 0.14, 0.18])
     arena.asset.add("texture", name="grid", type="2d", builtin="checker", width=256, height=256,
                     rgb1=[0.30, 0.33, 0.36], rgb2=[0.24, 0.26, 0.29])
     arena.asset.add("material", name="floor", texture="grid", texrepeat=[6, 6], reflectance=0.0)

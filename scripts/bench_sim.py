@@ -1,0 +1,89 @@
+#!/usr/bin/env python
+"""Benchmark the simulator: rollout speed versus real time, and rendering frame rate.
+
+1. A 10 s picking rollout without video (scene build, IK plan and physics, via
+   :func:`sim.track`): the real-time factor is simulated seconds per wall-clock second;
+   the target is at least 20x.
+2. Rendering at 640x480 from the ``front`` camera with the path overlays, frames per
+   second of :meth:`sim.render.VideoRenderer.capture` without encoding (target >= 30), and
+   with MP4 encoding for reference.
+
+Usage::
+
+    python scripts/bench_sim.py [--duration 10] [--frames 150] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+import sim  # noqa: E402
+from sim.render import VideoRenderer  # noqa: E402
+from sim.scene import Scene  # noqa: E402
+from sim.skills import PickingLayout  # noqa: E402
+
+
+def picking_path(layout: PickingLayout, n: int = 100) -> tuple[np.ndarray, list[int]]:
+    """A smooth path through the layout's start, magnets (via) and place point, and its via nodes."""
+    up = np.array([0.0, 0.0, 0.06])
+    m0, m1 = layout.via_points()
+    keys = np.array([layout.start, m0 + up, m0, m0 + up, m1 + up, m1, m1 + up, layout.goal])
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
+    t = np.linspace(0.0, s[-1], n)
+    X = np.stack([np.interp(t, s, keys[:, k]) for k in range(3)], axis=1)
+    via = [int(np.argmin(np.abs(t - s[2]))), int(np.argmin(np.abs(t - s[5])))]
+    X[via] = [m0, m1]
+    return X, via
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the rollout")
+    ap.add_argument("--frames", type=int, default=150, help="frames to render")
+    ap.add_argument("--repeat", type=int, default=3, help="rollouts to time (the best is reported)")
+    args = ap.parse_args()
+
+    layout = PickingLayout()
+    X, via = picking_path(layout)
+    walls = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        result = sim.track(X, layout=layout, via_nodes=via, duration=args.duration)
+        walls.append(time.perf_counter() - t0)
+    wall = min(walls)
+    sim_s = args.duration + 0.3  # the tracker holds the goal 0.3 s after the trajectory
+    print(f"rollout: {sim_s:.1f} s simulated in {wall:.3f} s wall -> {sim_s / wall:.1f}x real time "
+          f"(target >= 20x; success={result.success})")
+
+    scene = Scene(layout)
+    with VideoRenderer(scene, None, width=640, height=480, camera="front") as video:
+        video.set_paths(planned=X, via_targets=layout.via_points())
+        for _ in range(10):  # warm-up: context, buffers, shader compilation
+            video.capture()
+        t0 = time.perf_counter()
+        for _ in range(args.frames):
+            video.capture()
+        fps = args.frames / (time.perf_counter() - t0)
+    print(f"render: 640x480 front camera with overlays at {fps:.1f} frames/s (target >= 30)")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        with VideoRenderer(scene, Path(tmp) / "bench.mp4", width=640, height=480, camera="front") as video:
+            video.set_paths(planned=X, via_targets=layout.via_points())
+            video.capture()
+            t0 = time.perf_counter()
+            for _ in range(args.frames):
+                video.capture()
+            fps_enc = args.frames / (time.perf_counter() - t0)
+    print(f"render + H.264 encode: {fps_enc:.1f} frames/s")
+
+
+if __name__ == "__main__":
+    main()

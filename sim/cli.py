@@ -1,0 +1,164 @@
+"""Command line of the simulator: ``mccb sim track ...`` (and future sim commands).
+
+:func:`main` receives the arguments *including* the command word, as
+``mccb.cli`` delegates them (``["sim", "track", "x.npy", "--skill", "picking"]``).
+Commands are registered in :data:`COMMANDS` (command word -> parser builder and
+handler), so adding ``mccb run`` or ``mccb benchmark`` means adding one entry.
+
+Exit codes: 0 the task succeeded; 1 the rollout ran and the task failed (the report says
+why); 2 bad input (unreadable, NaN or ill-shaped trajectory, via node out of range,
+unknown skill or camera, bad robot file) or a request that cannot run (no OpenGL for
+``--video``), with a one-line message on stderr and no traceback.
+
+Example::
+
+    mccb sim track reproduction.npy --skill picking --via-nodes 31,64 \\
+        --video out.mp4 --report out.json --camera side
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from sim.exceptions import InvalidInputError, InvalidViaNodesError, SimError
+
+SKILL_NAMES = ("picking", "pressing", "pushing")
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that raises instead of exiting, so :func:`main` returns codes."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise InvalidInputError(f"{self.prog}: {message}")
+
+
+def _via_nodes(text: str) -> list[int]:
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    try:
+        return [int(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"via nodes must be comma-separated integers, got {text!r}") from None
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def build_sim_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="mccb sim", description="Track trajectories with a Panda in MuJoCo.")
+    sub = parser.add_subparsers(dest="subcommand", metavar="SUBCOMMAND", parser_class=_Parser)
+    track = sub.add_parser(
+        "track", help="track a (T, 3) trajectory in a skill's scene and validate it",
+        description="Track TRAJ.npy, a (T, 3) tool-centre trajectory in the skill's frame (metres), "
+                    "with the Panda in the skill's scene (props laid out from the trajectory), then report "
+                    "via points and task success. Exit 0 success, 1 task failed, 2 bad input.",
+    )
+    track.add_argument("trajectory", metavar="TRAJ.npy", help="NumPy .npy file holding a (T, 3) array")
+    track.add_argument("--skill", required=True, help="one of: " + ", ".join(SKILL_NAMES))
+    track.add_argument("--via-nodes", type=_via_nodes, default=None, metavar="N,M",
+                       help="via node indices (picking: the two magnets, e.g. 31,64)")
+    track.add_argument("--duration", type=_positive_float, default=None, metavar="S",
+                       help="seconds to traverse the trajectory (default: from its length at 0.12 m/s)")
+    track.add_argument("--video", default=None, metavar="OUT.mp4", help="write an MP4 of the rollout")
+    track.add_argument("--report", default=None, metavar="OUT.json", help="write the JSON report")
+    track.add_argument("--camera", default="front", metavar="NAME", help="video camera: front, side or top")
+    track.add_argument("--robot-xml", default=None, metavar="PATH",
+                       help="Panda MJCF to use instead of the embedded model (e.g. Menagerie's panda.xml)")
+    track.add_argument("--via-tolerance", type=_positive_float, default=0.01, metavar="M",
+                       help="via point hit tolerance in metres (default 0.01)")
+    track.add_argument("--fps", type=int, default=30, help="video frames per second (default 30)")
+    track.add_argument("--width", type=int, default=640, help="video width in pixels (default 640)")
+    track.add_argument("--height", type=int, default=480, help="video height in pixels (default 480)")
+    track.set_defaults(handler=run_track)
+    return parser
+
+
+def _load_trajectory(path: str) -> np.ndarray:
+    p = Path(path)
+    if not p.is_file():
+        raise InvalidInputError(f"trajectory file {path!r} does not exist")
+    try:
+        X = np.load(p, allow_pickle=False)
+    except Exception as exc:
+        raise InvalidInputError(f"cannot read {path!r} as a .npy array: {exc}") from None
+    if not isinstance(X, np.ndarray):
+        raise InvalidInputError(f"{path!r} holds several arrays (.npz); give a .npy with one (T, 3) array")
+    return X
+
+
+def run_track(args: argparse.Namespace) -> int:
+    from sim.scene import CAMERAS
+    from sim.skills import layout_class
+
+    layout_class(args.skill)
+    if args.robot_xml is None and args.camera not in CAMERAS:
+        raise InvalidInputError(f"unknown camera {args.camera!r}; choose from {', '.join(CAMERAS)}")
+    X = _load_trajectory(args.trajectory)
+    from sim.api import track
+
+    result = track(
+        X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=args.video,
+        report=args.report, camera=args.camera, robot_xml=args.robot_xml, via_tolerance=args.via_tolerance,
+        fps=args.fps, width=args.width, height=args.height,
+    )
+    rep = result.report
+    print(f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}")
+    print(f"  task: {json.dumps(rep['task'])}")
+    for v in rep["via_points"]:
+        print(f"  via node {v['node']}: closest {v['min_distance_m']:.4f} m -> {'hit' if v['hit'] else 'MISSED'}")
+    print(f"  goal error {rep['goal_error_m']:.4f} m, tracking RMSE {rep['tracking_rmse_m']:.4f} m, "
+          f"max joint limit violation {rep['max_joint_limit_violation']:.4f} rad")
+    if rep["unreachable_nodes"]:
+        print(f"  unreachable nodes: {rep['unreachable_nodes']}")
+    if rep["physics_warnings"] or rep["unstable"]:
+        print(f"  physics warnings: {rep['physics_warnings']} unstable={rep['unstable']}")
+    if args.report:
+        print(f"  report: {args.report}")
+    if args.video:
+        print(f"  video: {args.video}")
+    return 0 if rep["success"] else 1
+
+
+#: Command word -> builder of its parser (each sub-parser sets ``handler``).
+COMMANDS: dict[str, Callable[[], argparse.ArgumentParser]] = {"sim": build_sim_parser}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run a sim command; ``argv`` starts with the command word (e.g. ``"sim"``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in COMMANDS:
+        word = argv[0] if argv else ""
+        print(f"mccb: error: command {word!r} is not available in this version "
+              f"(available: {', '.join(COMMANDS)})", file=sys.stderr)
+        return 2
+    parser = COMMANDS[argv[0]]()
+    try:
+        args = parser.parse_args(argv[1:])
+        if getattr(args, "handler", None) is None:
+            parser.print_help()
+            return 2
+        return int(args.handler(args))
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)
+    except (InvalidInputError, InvalidViaNodesError, ValueError) as exc:
+        print(f"mccb {argv[0]}: error: {exc}", file=sys.stderr)
+        return 2
+    except SimError as exc:  # e.g. no OpenGL backend for --video
+        print(f"mccb {argv[0]}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main(["sim", *sys.argv[1:]]))
