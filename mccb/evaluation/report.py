@@ -176,7 +176,8 @@ def _fmt(x: float) -> str:
 def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: dict[str, str] | None = None) -> str:
     """One Markdown table per dataset: a row per method, a column per metric.
 
-    Cells are ``mean ± std`` over every demonstration; the lowest mean of
+    Cells are ``mean ± std, med median`` over every demonstration (the
+    constraint error: its mean only); the lowest mean of
     each paper metric is in bold (not for the constraint error, which every
     MCCB preset meets to round-off).
 
@@ -207,7 +208,12 @@ def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: di
             cells = []
             for k in metrics_:
                 r = by_key.get((dataset, m, k))
-                cell = "" if r is None else f"{_fmt(r.mean)} ± {_fmt(r.std)}"
+                if r is None:
+                    cell = ""
+                elif k == "constraint_error":
+                    cell = f"{r.mean:.2g}"
+                else:
+                    cell = f"{_fmt(r.mean)} ± {_fmt(r.std)}, med {_fmt(r.median)}"
                 cells.append(f"**{cell}**" if best.get(k) == m else cell)
             out.append(f"| {METHOD_LABELS[m]} | " + " | ".join(cells) + " |")
         out.append("")
@@ -248,10 +254,10 @@ def summary_markdown(
         markdown_tables(rows, "##", dataset_counts(results)),
         TABLES_END,
         "",
-        "Cells: mean ± sample standard deviation over every demonstration (LASA: over all shapes); "
-        "the lowest mean of each metric in bold. Units: LASA in the dataset's units, RAIL in "
+        "Cells: mean ± sample standard deviation, and median, over every demonstration (LASA: of "
+        "every shape); the lowest mean of each metric in bold. Units: LASA in the dataset's units, RAIL in "
         "metres (SSE and SEA squared). SSE, SEA: kinematic (time-aligned); DTWD, FD: geometric. "
-        "Constraint error: largest distance to the start, goal and via points; the DMP does not "
+        "Constraint error (mean only): largest distance to the start, goal and via points; the DMP does not "
         "enforce via points and meets its goal only approximately.",
         "",
         f"Wall time: {wall_time:.1f} s with {workers} worker{'s' if workers != 1 else ''} (mccb {version}).",
