@@ -40,6 +40,7 @@ __all__ = [
     "RAIL_SKILLS",
     "lasa_names",
     "load_lasa",
+    "default_rail_dir",
     "load_rail",
     "load_rail_times",
     "rail_path",
@@ -241,8 +242,8 @@ def load_lasa(name: str) -> list[FloatArray]:
 # ---------------------------------------------------------------------------
 # RAIL
 # ---------------------------------------------------------------------------
-def _default_rail_dir() -> tuple[Path, str]:
-    """Default RAIL folder and a description of where it came from."""
+def default_rail_dir() -> tuple[Path, str]:
+    """The default RAIL folder and where that choice came from ($MCCB_RAIL_DIR or the project default)."""
     env = os.environ.get(RAIL_DIR_ENV, "").strip()
     if env:
         return Path(env).expanduser(), f"${RAIL_DIR_ENV}"
@@ -285,7 +286,7 @@ def rail_path(skill: str, rail_dir: PathLike | None = None) -> Path:
     if rail_dir is not None:
         folder, source = Path(rail_dir).expanduser(), "rail_dir"
     else:
-        folder, source = _default_rail_dir()
+        folder, source = default_rail_dir()
     if not folder.is_dir():
         raise InvalidInputError(
             f"RAIL data folder not found: looked in {folder} (from {source}). Point the "

@@ -96,7 +96,7 @@ def _rail_folder(rail_dir: str | None) -> tuple[Path, str]:
         return Path(rail_dir).expanduser(), "--rail-dir"
     from mccb import datasets
 
-    return datasets._default_rail_dir()  # the same rule as mccb.datasets.rail_path
+    return datasets.default_rail_dir()
 
 
 def _check_rail(skills: Sequence[str], rail_dir: str | None) -> str | None:
