@@ -31,19 +31,6 @@ from sim.scene import Scene  # noqa: E402
 from sim.skills import PickingLayout  # noqa: E402
 
 
-def picking_path(layout: PickingLayout, n: int = 100) -> tuple[np.ndarray, list[int]]:
-    """A smooth path through the layout's start, magnets (via) and place point, and its via nodes."""
-    up = np.array([0.0, 0.0, 0.06])
-    m0, m1 = layout.via_points()
-    keys = np.array([layout.start, m0 + up, m0, m0 + up, m1 + up, m1, m1 + up, layout.goal])
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
-    t = np.linspace(0.0, s[-1], n)
-    X = np.stack([np.interp(t, s, keys[:, k]) for k in range(3)], axis=1)
-    via = [int(np.argmin(np.abs(t - s[2]))), int(np.argmin(np.abs(t - s[5])))]
-    X[via] = [m0, m1]
-    return X, via
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the rollout")
@@ -52,7 +39,7 @@ def main() -> None:
     args = ap.parse_args()
 
     layout = PickingLayout()
-    X, via = picking_path(layout)
+    X, via = layout.scripted_path(100)
     walls = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import os
 
+#: The backend the user asked for (``MUJOCO_GL`` before sim was imported), or None.
+USER_GL = os.environ.get("MUJOCO_GL") or None
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 __all__ = ["TrackResult", "track"]

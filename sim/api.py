@@ -124,6 +124,7 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
         control_dt=tracker.config.control_dt, robot_model=str(scene.robot.source),
         video=None if video is None else str(video),
     )
+    rep["video_frames"] = None if renderer is None else renderer.frames_written
     if report is not None:
         Path(report).write_text(json.dumps(rep, indent=2) + "\n")
     return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout)

@@ -8,7 +8,7 @@ Overlays, drawn into the scene each frame (base frame):
 * the achieved tool path so far, a wide blue line;
 * the planned tool path (the trajectory's nodes), a thin yellow line, visible ahead of
   the tool and wherever the achieved path departs from it;
-* the via points, spheres of the hit tolerance's radius, red until the tool has come
+* the via points, spheres of the hit tolerance's radius (at least 12 mm), red until the tool has come
   within the tolerance during the via point's time window, then green.
 
 Example::
@@ -33,40 +33,60 @@ from sim.scene import Scene
 
 PLANNED_RGBA = np.array([1.0, 0.85, 0.1, 1.0], dtype=np.float32)
 ACHIEVED_RGBA = np.array([0.1, 0.45, 1.0, 1.0], dtype=np.float32)
-VIA_MISS_RGBA = np.array([0.95, 0.15, 0.1, 0.55], dtype=np.float32)
-VIA_HIT_RGBA = np.array([0.1, 0.9, 0.2, 0.65], dtype=np.float32)
+VIA_MISS_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)
+VIA_HIT_RGBA = np.array([0.1, 0.9, 0.2, 1.0], dtype=np.float32)
+#: Smallest drawn radius of a via sphere (m), so it stays visible from afar.
+VIA_MIN_RADIUS = 0.012
 LINE_WIDTH_PX = 3.0
 #: At most this many segments of the achieved path are drawn.
 MAX_PATH_SEGMENTS = 600
 
 
-def _use_osmesa() -> None:
-    from mujoco import osmesa
+def _use_backend(name: str) -> None:
+    """Make :class:`mujoco.Renderer` create its OpenGL context with backend ``name``.
+
+    MuJoCo picks its backend from ``MUJOCO_GL`` when ``mujoco`` is first imported, which
+    may have happened before :mod:`sim` set it; the choice is made here explicitly.
+    PyOpenGL binds its platform (``PYOPENGL_PLATFORM``) on first import, so switching
+    after a failed attempt also drops the already-imported ``OpenGL`` modules.
+    """
+    import sys
+
     from mujoco.rendering.classic import gl_context
 
-    gl_context.GLContext = osmesa.GLContext
+    if name not in ("egl", "osmesa"):
+        return  # glfw / glx / ...: leave MuJoCo's own choice
+    if os.environ.get("PYOPENGL_PLATFORM", name) != name:
+        for mod in [m for m in sys.modules if m == "OpenGL" or m.startswith("OpenGL.")]:
+            del sys.modules[mod]
+    os.environ["PYOPENGL_PLATFORM"] = name
+    if name == "egl":
+        from mujoco.egl import GLContext
+    else:
+        from mujoco.osmesa import GLContext
+    gl_context.GLContext = GLContext
 
 
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
-    """A :class:`mujoco.Renderer` on EGL (or the user's ``MUJOCO_GL``), else OSMesa.
+    """A :class:`mujoco.Renderer` on the user's ``MUJOCO_GL`` or EGL, else OSMesa.
 
     Raises:
         RenderingUnavailableError: neither backend could create an OpenGL context.
     """
-    first_error: Exception | None = None
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except Exception as exc:  # the backends raise various types
-        first_error = exc
-    try:
-        _use_osmesa()
-        return mujoco.Renderer(model, height=height, width=width)
-    except Exception as exc:
-        raise RenderingUnavailableError(
-            f"cannot start offscreen OpenGL: MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r} failed "
-            f"({first_error}) and OSMesa failed ({exc}); install Mesa's EGL (libegl1, "
-            "libgl1-mesa-dri) or OSMesa (libosmesa6)"
-        ) from None
+    import sim
+
+    first = (sim.USER_GL or "egl").lower()
+    errors = []
+    for backend in dict.fromkeys([first, "osmesa"]):
+        try:
+            _use_backend(backend)
+            return mujoco.Renderer(model, height=height, width=width)
+        except Exception as exc:  # the backends raise various types
+            errors.append(f"{backend}: {exc}")
+    raise RenderingUnavailableError(
+        "cannot start offscreen OpenGL (" + "; ".join(errors) + "); install Mesa's EGL "
+        "(libegl1, libgl1-mesa-dri) or OSMesa (libosmesa6), or set MUJOCO_GL"
+    )
 
 
 class VideoRenderer:
@@ -144,7 +164,7 @@ class VideoRenderer:
         if len(self._planned) > 1:
             self._add_polyline(self._planned, PLANNED_RGBA)
         for p, hit in zip(self._via, self._via_hit):
-            self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [self._tolerance, 0, 0], p,
+            self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [max(self._tolerance, VIA_MIN_RADIUS), 0, 0], p,
                            VIA_HIT_RGBA if hit else VIA_MISS_RGBA)
 
     # -- frames -------------------------------------------------------------------------

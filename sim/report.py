@@ -35,6 +35,8 @@ key                            meaning
 ``layout``                     the scene's layout (skill frame, prop positions)
 ``robot_model``                path of the robot MJCF used
 ``video``                      path of the rendered video, or ``null``
+``video_frames``               frames in the video (one per ``1/fps`` s simulated), or
+                               ``null``
 =============================  ==========================================================
 """
 
@@ -58,7 +60,7 @@ REQUIRED_KEYS = (
     "schema", "skill", "success", "task", "via_points", "via_tolerance_m", "all_via_points_hit",
     "goal_error_m", "start_error_m", "tracking_rmse_m", "max_tracking_error_m",
     "max_joint_limit_violation", "unreachable_nodes", "contacts", "physics_warnings", "unstable",
-    "duration_s", "n_nodes", "control_dt_s", "layout", "robot_model", "video",
+    "duration_s", "n_nodes", "control_dt_s", "layout", "robot_model", "video", "video_frames",
 )
 
 

@@ -54,7 +54,7 @@ WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 3
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
     "front": ((1.75, 0.0, 0.75), (0.45, 0.0, 0.12)),
     "side": ((0.50, -1.55, 0.60), (0.50, 0.0, 0.15)),
-    "top": ((0.50, 0.0, 1.80), (0.50, 0.0, 0.0)),
+    "top": ((0.50, 0.0, 1.25), (0.50, 0.0, 0.0)),
 }
 
 
@@ -80,7 +80,7 @@ def build_arena(robot: Robot, timestep: float = 0.002) -> mjcf.RootElement:
     arena.visual.__getattr__("global").offwidth = 1280
     arena.visual.__getattr__("global").offheight = 960
     arena.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    arena.visual.headlight.diffuse = [0.45, 0.45, 0.45]
+    arena.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     arena.visual.headlight.specular = [0.05, 0.05, 0.05]
     arena.asset.add("texture", name="sky", type="skybox", builtin="gradient", width=64, height=64,
                     rgb1=[0.55, 0.65, 0.78], rgb2=[0.12, 0.14, 0.18])
@@ -90,7 +90,7 @@ def build_arena(robot: Robot, timestep: float = 0.002) -> mjcf.RootElement:
     arena.asset.add("material", name="table", rgba=[0.72, 0.60, 0.45, 1.0])
     wb = arena.worldbody
     wb.add("light", name="key", pos=[0.6, -0.6, 2.2], dir=[-0.1, 0.3, -1.0], directional=True,
-           diffuse=[0.6, 0.6, 0.6], castshadow=False)
+           diffuse=[0.5, 0.5, 0.5], specular=[0.1, 0.1, 0.1], castshadow=False)
     wb.add("light", name="fill", pos=[-0.6, 0.8, 1.8], dir=[0.4, -0.4, -1.0], directional=True,
            diffuse=[0.25, 0.25, 0.25], castshadow=False)
     wb.add("geom", name="floor", type="plane", size=[3, 3, 0.1], pos=[0, 0, FLOOR_Z],

@@ -58,3 +58,36 @@ def synthetic_demos():
         a, b, c = rng.normal(1.0, 0.1, 3)
         demos.append(np.c_[t + 0.02 * a, a * np.sin(np.pi * t), 0.3 * b * np.sin(2 * np.pi * t) + 0.05 * c])
     return np.stack(demos)
+
+
+# --- sim fixtures (tests/test_sim_*.py) -------------------------------------------------
+
+
+@pytest.fixture(scope="session")
+def sim_rail_dir() -> Path:
+    """The RAIL data folder for the simulator's tests (``MCCB_RAIL_DIR`` or ../shared).
+
+    The data is always present beside the project and in CI, so a missing file is a
+    failure, not a skip.
+    """
+    env = os.environ.get("MCCB_RAIL_DIR", "").strip()
+    folder = Path(env).expanduser() if env else PROJECT_ROOT.parent / "shared" / "data" / "rail"
+    missing = [s for s in RAIL_SKILLS if not (folder / f"subject_5_{s}.mat").is_file()]
+    if missing:
+        pytest.fail(f"RAIL data missing in {folder}: subject_5_{{{','.join(missing)}}}.mat (set MCCB_RAIL_DIR)")
+    return folder
+
+
+@pytest.fixture(scope="session")
+def sim_rail_demos(sim_rail_dir: Path):
+    """``{skill: (demos (6, 100, 3), durations (6,))}``: RAIL preprocessed to 100 nodes by mccb."""
+    import numpy as np
+
+    import mccb
+
+    out = {}
+    for skill in RAIL_SKILLS:
+        pos, times = mccb.datasets.load_rail(sim_rail_dir / f"subject_5_{skill}.mat", return_time=True)
+        demos = np.asarray(mccb.preprocess(pos, n_nodes=100))
+        out[skill] = (demos, np.array([float(t[-1] - t[0]) for t in times]))
+    return out

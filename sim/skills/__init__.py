@@ -26,6 +26,9 @@ from sim.skills.picking import PickingLayout
 from sim.skills.pressing import PressingLayout
 from sim.skills.pushing import PushingLayout
 
+#: Alias: a skill's layout *is* its scene description.
+SceneLayout = SkillLayout
+
 #: Skill name -> layout class.
 SKILLS: dict[str, type[SkillLayout]] = {
     "picking": PickingLayout,
@@ -42,5 +45,5 @@ def layout_class(skill: str) -> type[SkillLayout]:
         raise UnknownSkillError(f"unknown skill {skill!r}; choose from {', '.join(SKILLS)}") from None
 
 
-__all__ = ["SKILLS", "PickingLayout", "PressingLayout", "PushingLayout", "SkillLayout", "TaskMonitor",
+__all__ = ["SKILLS", "SceneLayout", "PickingLayout", "PressingLayout", "PushingLayout", "SkillLayout", "TaskMonitor",
            "check_via_nodes", "layout_class"]

@@ -112,6 +112,25 @@ class SkillLayout(abc.ABC):
     def monitor(self, scene: "Scene") -> TaskMonitor:
         """Build the task monitor for a compiled scene that holds these props."""
 
+    @abc.abstractmethod
+    def keypoints(self) -> tuple[np.ndarray, list[int]]:
+        """Corner points (K, 3) of a simple path that does the task, and which are via points."""
+
+    def scripted_path(self, n_nodes: int = 100) -> tuple[np.ndarray, list[int]]:
+        """A straight-segment path through :meth:`keypoints`, ``(n_nodes, 3)``, and its via nodes.
+
+        Nodes are spread uniformly along the path's length; each via point lands exactly on
+        a node. Useful as a reference reproduction, for tests and benchmarks.
+        """
+        keys, via_keys = self.keypoints()
+        keys = np.asarray(keys, float)
+        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
+        t = np.linspace(0.0, s[-1], n_nodes)
+        X = np.stack([np.interp(t, s, keys[:, k]) for k in range(3)], axis=1)
+        nodes = [int(np.clip(np.argmin(np.abs(t - s[i])), 1, n_nodes - 2)) for i in via_keys]
+        X[nodes] = keys[via_keys]
+        return X, nodes
+
     def targets(self) -> dict[str, np.ndarray]:
         """``{"start", "goal", "via"}`` in the skill frame: what a reproduction must hit."""
         return {"start": np.asarray(self.start, float), "goal": np.asarray(self.goal, float),

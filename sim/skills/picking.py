@@ -52,7 +52,7 @@ SLOTS = (
     ((0.0105 + MAGNET_THICKNESS / 2 + 0.001, 0.0, 0.085), (0.7071068, 0.0, 0.7071068, 0.0)),
     (((-0.0105 - MAGNET_THICKNESS / 2 - 0.001), 0.0, 0.085), (0.7071068, 0.0, -0.7071068, 0.0)),
 )
-MAGNET_COLORS = ((0.85, 0.15, 0.15, 1.0), (0.15, 0.35, 0.85, 1.0))
+MAGNET_COLORS = ((0.55, 0.25, 0.75, 1.0), (0.15, 0.35, 0.85, 1.0))
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,12 @@ class PickingLayout(SkillLayout):
 
     def via_points(self) -> np.ndarray:
         return np.asarray(self.magnets, float)
+
+    def keypoints(self) -> tuple[np.ndarray, list[int]]:
+        """Start, then over, onto and up from each magnet, then the place point."""
+        up = np.array([0.0, 0.0, 0.06])
+        m0, m1 = self.via_points()
+        return np.array([self.start, m0 + up, m0, m0 + up, m1 + up, m1, m1 + up, self.goal]), [2, 5]
 
     @classmethod
     def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "PickingLayout":

@@ -93,6 +93,12 @@ class PressingLayout(SkillLayout):
         """Height of the base's top face in the skill frame (m)."""
         return min(p[2] for p in self.pegs) - BASE_CLEARANCE
 
+    def keypoints(self) -> tuple[np.ndarray, list[int]]:
+        """Start, then over and down onto each peg's pressed-in height, rising in between."""
+        p0, p1 = np.asarray(self.pegs, float)
+        up = np.array([0.0, 0.0, self.travel + 0.05])
+        return np.array([self.start, p0 + up, p0, p0 + up, p1 + up, p1]), [2]
+
     @classmethod
     def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "PressingLayout":
         """Pegs where the path bottoms out: the last node, and the first press before it.

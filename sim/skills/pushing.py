@@ -90,6 +90,12 @@ class PushingLayout(SkillLayout):
         """Skill ``y`` of the lid's back face when shut."""
         return self.push_end[1] + PUSH_OFFSET
 
+    def keypoints(self) -> tuple[np.ndarray, list[int]]:
+        """Start, then down behind the open lid and along ``+y`` until it is shut."""
+        end = np.asarray(self.push_end, float)
+        behind = end - np.array([0.0, self.lid_travel + TOOL_CLEARANCE, 0.0])
+        return np.array([self.start, behind + [0.0, 0.0, 0.06], behind, end]), []
+
     @classmethod
     def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "PushingLayout":
         """Lid shut where the path ends; opened as far as the path's descent behind it allows."""
@@ -124,7 +130,7 @@ class PushingLayout(SkillLayout):
         lid.add("joint", name="lid_slide", type="slide", axis=[0, 1, 0], range=[0.0, self.lid_travel],
                 frictionloss=LID_FRICTION, damping=LID_DAMPING, armature=0.05)
         lid.add("geom", name="lid", type="box", size=[LID_HALF_WIDTH, BOX_LENGTH / 2, LID_THICKNESS / 2],
-                mass=0.3, rgba=[0.2, 0.55, 0.35, 1.0], contype=1, conaffinity=3, friction=[0.8, 0.01, 0.001])
+                mass=0.3, rgba=[0.25, 0.45, 0.65, 1.0], contype=1, conaffinity=3, friction=[0.8, 0.01, 0.001])
         lid.add("geom", name="lid_handle", type="box", size=[0.02, 0.008, 0.004],
                 pos=[0, -BOX_LENGTH / 2 + 0.02, LID_THICKNESS / 2 + 0.004], rgba=[0.1, 0.1, 0.1, 1.0],
                 contype=0, conaffinity=0, mass=0.001)

@@ -1,0 +1,73 @@
+"""The report: documented schema, JSON file, reachability and physics warnings."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+import sim
+from sim.report import REQUIRED_KEYS, SCHEMA
+from sim.scene import Scene
+from sim.skills import PickingLayout
+from sim.tracker import Tracker, TrackerConfig
+from sim.trajectory import TimedTrajectory
+
+
+def test_report_has_the_documented_schema_and_is_written_as_json(tmp_path):
+    layout = PickingLayout()
+    X, via = layout.scripted_path(40)
+    out = tmp_path / "report.json"
+    result = sim.track(X, layout=layout, via_nodes=via, duration=2.5, report=out)
+    rep = result.report
+    assert set(REQUIRED_KEYS) <= set(rep)
+    assert rep["schema"] == SCHEMA and rep["skill"] == "picking"
+    assert isinstance(rep["success"], bool) and rep["success"] is result.success
+    assert json.loads(out.read_text()) == json.loads(json.dumps(rep))
+    assert len(rep["via_points"]) == 2
+    for v, node, target in zip(rep["via_points"], via, layout.via_points()):
+        assert set(v) >= {"node", "target", "min_distance_m", "hit", "time_s", "window_s"}
+        assert v["node"] == node
+        np.testing.assert_allclose(v["target"], target, atol=1e-6)
+        lo, hi = v["window_s"]
+        assert lo <= v["time_s"] <= hi
+        assert v["hit"] == (v["min_distance_m"] <= rep["via_tolerance_m"])
+    for key in ("goal_error_m", "start_error_m", "tracking_rmse_m", "max_tracking_error_m",
+                "max_joint_limit_violation", "duration_s"):
+        assert isinstance(rep[key], float) and rep[key] >= 0.0, key
+    assert rep["duration_s"] == 2.5 and rep["n_nodes"] == 40
+    assert set(rep["contacts"]) == {"hand_table", "arm_table", "hand_props", "arm_props"}
+    for watch in rep["contacts"].values():
+        assert set(watch) == {"in_contact_s", "first_contact_time_s", "max_normal_force_n"}
+    assert rep["contacts"]["hand_table"]["in_contact_s"] == 0.0
+    assert rep["physics_warnings"] == {} and rep["unstable"] is False
+    assert rep["layout"]["skill"] == "picking" and len(rep["layout"]["magnets"]) == 2
+    assert rep["video"] is None and rep["video_frames"] is None
+
+
+def test_unreachable_targets_finish_the_rollout_and_are_named():
+    layout = PickingLayout()
+    X, via = layout.scripted_path(40)
+    X = X.copy()
+    far = 13
+    assert far not in via
+    X[far] = [1.25, 0.0, 0.25]  # beyond the Panda's reach
+    rep = sim.track(X, layout=layout, via_nodes=via, duration=3.0).report
+    assert far in rep["unreachable_nodes"]
+    assert set(rep["unreachable_nodes"]) <= set(range(far - 3, far + 4))
+    assert rep["max_joint_limit_violation"] < 0.01
+    assert np.isfinite(rep["goal_error_m"])
+
+
+def test_an_unstable_simulation_is_reported():
+    # Servo gains far beyond what a 10 ms explicit step can integrate make the arm diverge.
+    layout = PickingLayout()
+    scene = Scene(layout, timestep=0.01)
+    scene.model.opt.integrator = 0  # Euler
+    scene.model.actuator_gainprm[scene.index.actuator_ids, 0] *= 2000
+    scene.model.actuator_biasprm[scene.index.actuator_ids, 1] *= 2000
+    scene.model.actuator_forcerange[scene.index.actuator_ids] *= 1e6
+    X, _ = layout.scripted_path(20)
+    rollout = Tracker(scene, TrackerConfig(control_dt=0.01)).rollout(TimedTrajectory(X, 1.0))
+    assert rollout.unstable
+    assert rollout.warnings, "MuJoCo's warnings should be collected"
