@@ -98,15 +98,23 @@ def _load_trajectory(path: str) -> np.ndarray:
     return X
 
 
+def _import_simulator():
+    """Import the MuJoCo side, turning a broken environment into a clear :class:`SimError`."""
+    try:
+        from sim import api, scene, skills
+    except (ImportError, RuntimeError) as exc:  # e.g. an invalid MUJOCO_GL for dm_control
+        raise SimError(f"cannot load MuJoCo / dm_control / mink: {exc}") from None
+    return api, scene, skills
+
+
 def run_track(args: argparse.Namespace) -> int:
-    from sim.scene import CAMERAS
-    from sim.skills import layout_class
+    api, scene, skills = _import_simulator()
+    CAMERAS, layout_class, track = scene.CAMERAS, skills.layout_class, api.track
 
     layout_class(args.skill)
     if args.robot_xml is None and args.camera not in CAMERAS:
         raise InvalidInputError(f"unknown camera {args.camera!r}; choose from {', '.join(CAMERAS)}")
     X = _load_trajectory(args.trajectory)
-    from sim.api import track
 
     result = track(
         X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=args.video,

@@ -217,6 +217,15 @@ class Tracker:
                 break
         return self.configuration.q[self._ik_qadr].copy(), float(np.linalg.norm(self._tcp() - p0))
 
+    def reach_errors(self, points: np.ndarray) -> np.ndarray:
+        """IK residual (m) of each base-frame point (N, 3), tool pointing down, from home.
+
+        A point is reachable when its residual is below ``config.reach_tolerance``; use
+        this to reject randomised layouts before simulating them.
+        """
+        pts = np.asarray(points, float).reshape(-1, 3)
+        return np.array([self.solve_start(p)[1] for p in pts])
+
     def plan(self, trajectory: TimedTrajectory) -> JointPlan:
         """The joint reference for ``trajectory`` (base frame) at the control rate."""
         dt = self.config.control_dt

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -93,6 +94,23 @@ def test_unknown_skill_and_missing_file_exit_2(sim_picking_npy, tmp_path, capsys
     code, _, err = _run([path, "--skill", "picking", "--via-nodes", f"{via[0]},{via[1]}",
                          "--robot-xml", tmp_path / "none.xml"], capsys)
     assert code == 2 and "does not exist" in err
+
+
+def test_no_opengl_for_the_video_is_a_clear_error(sim_picking_npy, tmp_path):
+    # MUJOCO_GL=glfw needs a display, which this headless run lacks; OSMesa may be absent too.
+    path, _, via = sim_picking_npy
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
+    env["MUJOCO_GL"] = "glfw"
+    probe = subprocess.run([sys.executable, "-c", "import ctypes.util; print(ctypes.util.find_library('OSMesa'))"],
+                           capture_output=True, text=True, env=env)
+    proc = subprocess.run([sys.executable, "-m", "mccb.cli", "sim", "track", str(path), "--skill", "picking",
+                           "--via-nodes", f"{via[0]},{via[1]}", "--video", str(tmp_path / "v.mp4")],
+                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    if probe.stdout.strip() == "None":  # neither backend can start: exit 2, one clear line
+        assert proc.returncode == 2
+        assert "cannot start offscreen OpenGL" in proc.stderr and "Traceback" not in proc.stderr
+    else:  # OSMesa installed: the fallback renders the video
+        assert proc.returncode == 0 and (tmp_path / "v.mp4").stat().st_size > 0
 
 
 def test_the_mccb_command_delegates_and_never_prints_a_traceback(tmp_path):

@@ -34,6 +34,16 @@ def test_explicit_layouts_tell_start_goal_and_via_points(cls):
     np.testing.assert_allclose(X[via], t["via"])
 
 
+def test_reach_checks_tell_reachable_from_unreachable_layouts():
+    from sim.tracker import Tracker
+
+    near = PickingLayout()
+    far = PickingLayout(magnets=((0.97, -0.05, 0.10), (0.60, 0.08, 0.08)))
+    assert near.within_reach_envelope() and not far.within_reach_envelope()
+    errors = Tracker(Scene(near)).reach_errors(far.targets_in_base()["via"])
+    assert errors[0] > 0.05 and errors[1] < 1e-3
+
+
 def test_props_are_built_where_the_layout_says():
     picking = PickingLayout(start=(0.4, -0.2, 0.3), magnets=((0.62, -0.12, 0.10), (0.50, 0.15, 0.14)),
                             place=(0.45, 0.3, 0.2))

@@ -136,6 +136,16 @@ class SkillLayout(abc.ABC):
         return {"start": np.asarray(self.start, float), "goal": np.asarray(self.goal, float),
                 "via": np.asarray(self.via_points(), float).reshape(-1, 3)}
 
+    def within_reach_envelope(self) -> bool:
+        """Quick check that start, goal and via points lie in the Panda's comfortable
+        tool-down envelope: horizontal distance from the base axis in [0.25, 0.78] m and
+        height above the table in [0.02, 0.65] m. The exact test is
+        :meth:`sim.tracker.Tracker.reach_errors` (IK), or ``unreachable_nodes`` in a report.
+        """
+        pts = np.concatenate([v.reshape(-1, 3) for v in self.targets_in_base().values()])
+        r = np.hypot(pts[:, 0], pts[:, 1])
+        return bool(np.all((r >= 0.25) & (r <= 0.78) & (pts[:, 2] >= 0.02) & (pts[:, 2] <= 0.65)))
+
     def targets_in_base(self) -> dict[str, np.ndarray]:
         """:meth:`targets` mapped to the Panda base frame."""
         return {k: self.frame.to_base(v) for k, v in self.targets().items()}
