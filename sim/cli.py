@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Callable, Sequence
@@ -122,6 +123,14 @@ def run_track(args: argparse.Namespace) -> int:
         fps=args.fps, width=args.width, height=args.height,
     )
     rep = result.report
+    try:
+        _print_summary(rep, args)
+    except BrokenPipeError:  # e.g. piped into `head`: the exit code still tells the outcome
+        sys.stdout = open(os.devnull, "w")
+    return 0 if rep["success"] else 1
+
+
+def _print_summary(rep: dict, args: argparse.Namespace) -> None:
     print(f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}")
     print(f"  task: {json.dumps(rep['task'])}")
     for v in rep["via_points"]:
@@ -136,7 +145,6 @@ def run_track(args: argparse.Namespace) -> int:
         print(f"  report: {args.report}")
     if args.video:
         print(f"  video: {args.video}")
-    return 0 if rep["success"] else 1
 
 
 #: Command word -> builder of its parser (each sub-parser sets ``handler``).

@@ -37,7 +37,7 @@ VIA_MISS_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)
 VIA_HIT_RGBA = np.array([0.1, 0.9, 0.2, 1.0], dtype=np.float32)
 #: Smallest drawn radius of a via sphere (m), so it stays visible from afar.
 VIA_MIN_RADIUS = 0.012
-LINE_WIDTH_PX = 3.0
+LINE_WIDTH_PX = 2.0
 #: At most this many segments of the achieved path are drawn.
 MAX_PATH_SEGMENTS = 600
 

@@ -90,7 +90,7 @@ def via_point_checks(rollout: Rollout, trajectory: TimedTrajectory, layout: Skil
         out.append({"node": int(node), "target": [round(float(v), 6) for v in target],
                     "min_distance_m": round(dmin, 6) if np.isfinite(dmin) else None,
                     "hit": bool(np.isfinite(dmin) and dmin <= tolerance),
-                    "time_s": tmin, "window_s": [round(lo, 4), round(hi, 4)]})
+                    "time_s": None if tmin is None else round(tmin, 4), "window_s": [round(lo, 4), round(hi, 4)]})
     return out
 
 

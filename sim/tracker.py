@@ -144,7 +144,8 @@ class _ContactWatch:
                 self.first_time = t
 
     def summary(self, control_dt: float) -> dict:
-        return {"in_contact_s": round(self.ticks * control_dt, 4), "first_contact_time_s": self.first_time,
+        first = None if self.first_time is None else round(self.first_time, 4)
+        return {"in_contact_s": round(self.ticks * control_dt, 4), "first_contact_time_s": first,
                 "max_normal_force_n": round(self.max_force, 3)}
 
 

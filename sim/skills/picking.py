@@ -200,7 +200,7 @@ class PickingMonitor(TaskMonitor):
             magnets.append({
                 "name": f"magnet_{i}",
                 "captured": bool(captured),
-                "capture_time_s": self.capture_time[i],
+                "capture_time_s": None if self.capture_time[i] is None else round(self.capture_time[i], 4),
                 "lift_m": round(lift, 5),
                 "held_at_end": held_end,
                 "lifted": lifted,
