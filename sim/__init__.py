@@ -11,6 +11,17 @@ The pieces, each usable on its own:
 * :class:`sim.tracker.Tracker` — mink differential IK + position servos + physics;
 * :class:`sim.render.VideoRenderer` — offscreen rendering with path overlays to MP4.
 
+Scenes from explicit prop positions (what a demonstrator that randomises scenes needs)::
+
+    from sim.skills import PickingLayout
+    layout = PickingLayout(start=(0.45, -0.2, 0.35),
+                           magnets=((0.70, -0.05, 0.16), (0.60, 0.08, 0.08)),
+                           place=(0.60, 0.22, 0.17))
+    layout.targets()            # {"start", "goal", "via"} in the skill frame
+    layout.targets_in_base()    # the same in the Panda base frame
+    X, via = layout.scripted_path(100)        # a simple path that does the task
+    result = sim.track(X, layout=layout, via_nodes=via)
+
 Importing :mod:`sim` sets ``MUJOCO_GL=egl`` unless the user already chose a backend,
 because rendering is headless.
 """
