@@ -15,7 +15,8 @@ Menagerie's ``franka_emika_panda/panda.xml`` (or any Panda MJCF with the same na
   its control range, which closes the gripper.
 
 Loading adds ``gravcomp="1"`` to every moving body of the arm (Menagerie's model has
-none), and removes the model's keyframes (the scene adds props, so their ``qpos`` would
+none), drops the file's ``<option>`` (the scene sets timestep and integrator), and removes
+the model's keyframes (the scene adds props, so their ``qpos`` would
 no longer fit); the ``home`` keyframe, if present, becomes :attr:`RobotSpec.home`.
 
 Example::
@@ -118,8 +119,16 @@ def load_robot(xml_path: str | Path | None = None) -> Robot:
     if root.find("site", "tcp") is None:
         hand.add("site", name="tcp", pos=[0.0, 0.0, TCP_OFFSET], size=[0.006], group=4)
 
+    # The scene owns the physics options (timestep, integrator); a robot file's <option>
+    # (Menagerie's says integrator="implicit") would conflict when attached.
+    for attr in list(root.option.get_attributes()):
+        setattr(root.option, attr, None)
+    for child in list(root.option.all_children()):
+        child.remove()
+
+    base = root.find("body", "link0")
     for body in root.worldbody.find_all("body"):
-        if body.name != "link0" and body.find_all("joint") is not None:
+        if body is not base:  # everything the arm carries, joints or not
             body.gravcomp = 1.0
 
     home = READY_POSE

@@ -98,14 +98,29 @@ def test_servos_hold_the_arm_under_gravity():
     assert np.abs(scene.data.qpos[scene.index.qpos_adr] - q0).max() < 1e-3
 
 
+MENAGERIE_FINGERS = """  <general name="actuator8" tendon="split" forcerange="-100 100" ctrlrange="0 255"
+        gainprm="0.01568627451 0 0" biasprm="0 -100 -10" biastype="affine"/>
+  </actuator>
+  <tendon><fixed name="split"><joint joint="finger_joint1" coef="0.5"/>
+    <joint joint="finger_joint2" coef="0.5"/></fixed></tendon>
+  <equality><joint joint1="finger_joint1" joint2="finger_joint2"/></equality>"""
+
+
 def _menagerie_style(tmp_path: Path) -> Path:
-    """Our Panda rewritten with Menagerie's conventions: no tcp site, <general> affine servos."""
+    """Our Panda rewritten with Menagerie's conventions: no tcp site, <general> affine servos,
+    no gravcomp, the fingers coupled by an equality and driven by one tendon actuator with a
+    0-255 control range, an <option>, and a 9-dof home keyframe."""
     text = asset_path("panda.xml").read_text()
     text = re.sub(r'\s*<site name="tcp"[^>]*/>', "", text)
     text = re.sub(r'<position class="panda" name="(actuator\d)" joint="(joint\d)" kp="(\d+)" kv="(\d+)"',
                   r'<general class="panda" name="\1" joint="\2" gainprm="\3" biasprm="0 -\3 -\4" biastype="affine"',
                   text)
     text = text.replace('gravcomp="1"', "")
+    text = re.sub(r'\s*<position class="finger"[^>]*/>', "", text)
+    text = text.replace("</actuator>", MENAGERIE_FINGERS)
+    text = text.replace('<compiler angle="radian" autolimits="true"/>',
+                        '<compiler angle="radian" autolimits="true"/>\n  <option integrator="implicit"/>')
+    text = re.sub(r'ctrl="[^"]*"', 'ctrl="0 -0.785398 0 -2.356194 0 1.570796 0.785398 0"', text)
     path = tmp_path / "panda_menagerie_style.xml"
     path.write_text(text)
     return path
@@ -121,6 +136,9 @@ def test_a_user_panda_mjcf_gets_a_tcp_site_and_tracks(tmp_path):
     assert result.success and result.report["robot_model"] == str(path)
     m = result.scene.model
     assert m.body_gravcomp[m.body("panda/link4").id] == 1.0
+    assert m.body_gravcomp[m.body("panda/hand").id] == 1.0
+    assert robot.spec.hold_actuators == ("actuator8",)
+    assert result.scene.data.ctrl[m.actuator("panda/actuator8").id] == 0.0  # gripper closed
 
 
 def test_bad_robot_files_are_refused(tmp_path):
