@@ -68,7 +68,7 @@ class TrackerConfig:
     settle_time: float = 0.3
     position_cost: float = 1.0
     orientation_cost: float = 0.5
-    posture_cost: float = 1e-2
+    posture_cost: float = 2e-3
     #: Levenberg-Marquardt damping of the IK least squares.
     damping: float = 1e-3
     #: Minimum hand-table distance kept by the IK (m).
