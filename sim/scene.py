@@ -52,7 +52,7 @@ WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 3
 
 #: Named cameras: name -> (position, look-at point), base frame (m).
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "front": ((1.75, 0.0, 0.75), (0.45, 0.0, 0.12)),
+    "front": ((1.90, 0.0, 0.90), (0.40, 0.0, 0.22)),
     "side": ((0.50, -1.55, 0.60), (0.50, 0.0, 0.15)),
     "top": ((0.50, 0.0, 1.25), (0.50, 0.0, 0.0)),
 }
