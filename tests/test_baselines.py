@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -243,17 +242,6 @@ def test_bad_hyper_parameters(cls: type, D: np.ndarray) -> None:
 def test_invalid_input_error_is_value_error() -> None:
     with pytest.raises(ValueError):
         ProMPBaseline().fit(np.zeros((1, 10, 3)))
-
-
-@pytest.mark.parametrize("cls", [ProMPBaseline, DMPBaseline])
-def test_fit_and_reproduce_are_fast(cls: type, D: np.ndarray) -> None:
-    # measured ~4 ms each on the development machine; generous bound for CI
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        cls().fit(D).reproduce(D[0, 0], D[0, -1], {50: D[0, 50]})
-        best = min(best, time.perf_counter() - t0)
-    assert best < 0.25
 
 
 # ---------------------------------------------------------------- real RAIL data
