@@ -1,0 +1,36 @@
+"""Record the embedded default demonstrations with the sim demonstrator.
+
+Writes ``sim/data/<skill>_demos.mat`` (RAIL format, read by ``mccb.datasets.load_rail``)
+for picking, pressing and pushing: 6 demonstrations each, seed 0. The main job
+(``mccb run SKILL``) learns from these when no ``--demos`` file is given.
+
+Usage: ``python scripts/make_demos.py [--seed 0] [--n-demos 6] [--out sim/data]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from sim.demonstrator import Demonstrator
+from sim.skills import SKILLS
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--n-demos", type=int, default=6)
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "sim" / "data")
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    for skill in SKILLS:
+        t0 = time.perf_counter()
+        demos = Demonstrator(skill, seed=args.seed, n_demos=args.n_demos).demonstrate(progress=print)
+        path = demos.save_mat(args.out / f"{skill}_demos.mat")
+        print(f"{skill}: {len(demos.positions)} demonstrations, attempts {demos.attempts}, "
+              f"{time.perf_counter() - t0:.1f} s -> {path}")
+
+
+if __name__ == "__main__":
+    main()

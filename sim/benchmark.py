@@ -1,0 +1,168 @@
+"""Success-rate benchmark: every method, every skill, K new scenes, in the sim.
+
+For each skill the demonstrations (embedded, or the RAIL recordings) are
+preprocessed once; each method learns from them, reproduces the task in the
+same K randomised scenes (:func:`sim.randomize.random_layouts`, same seed for
+every method) under the scene's start, goal and via points, and the arm
+tracks each reproduction (:func:`sim.track`). Methods: the paper's five
+weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
+``mccb``), the ProMP conditioned on the same points, and the DMP
+(goal-conditioned; via points not enforced, but scored).
+
+Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
+mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. One task per
+(skill, method) runs in a process pool; results do not depend on the number
+of workers.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from sim.exceptions import InvalidInputError
+from sim.skills import SKILLS
+
+__all__ = ["METHODS", "benchmark", "BenchmarkRow", "write_tables"]
+
+METHODS = ("cartesian", "tangent", "laplacian", "uniform", "mccb", "promp", "dmp")
+COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
+           "mean_tracking_rmse_m")
+
+
+@dataclass(frozen=True)
+class BenchmarkRow:
+    source: str
+    skill: str
+    method: str
+    scenes: int
+    success_rate: float
+    via_hit_rate: float | None
+    mean_goal_error_m: float
+    mean_tracking_rmse_m: float
+
+
+def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
+    if source == "embedded":
+        return None
+    from mccb.datasets import rail_path
+
+    return str(rail_path(skill, rail_dir))
+
+
+def _method(name: str, model, D: np.ndarray):
+    from mccb.baselines import DMPBaseline, ProMPBaseline
+
+    if name == "mccb":
+        return model
+    if name == "promp":
+        return ProMPBaseline().fit(D)
+    if name == "dmp":
+        return DMPBaseline().fit(D)
+    return model.with_weights(name)
+
+
+def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
+    skill, method, source, rail_dir, n_scenes, seed = task
+    from sim.api import track
+    from sim.pipeline import learn_skill, reproduce_in_scene
+    from sim.randomize import random_layouts
+    from sim.skill_data import load_demonstrations
+
+    data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
+    model, D = learn_skill(data)
+    reproducer = _method(method, model, D)
+    successes, hits, goal_errors, rmses = [], [], [], []
+    for layout in random_layouts(data.layout, n_scenes, seed):
+        X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)
+        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report
+        successes.append(report["success"])
+        hits.extend(v["hit"] for v in report["via_points"])
+        goal_errors.append(report["goal_error_m"] or 0.0)
+        rmses.append(report["tracking_rmse_m"])
+    return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
+                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
+
+
+def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
+              seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
+              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given."""
+    for s in skills:
+        if s not in SKILLS:
+            raise InvalidInputError(f"unknown skill {s!r}; choose from {', '.join(SKILLS)}")
+    for m in methods:
+        if m not in METHODS:
+            raise InvalidInputError(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
+    if source not in ("embedded", "rail"):
+        raise InvalidInputError(f"source must be 'embedded' or 'rail', got {source!r}")
+    if isinstance(n_scenes, bool) or int(n_scenes) != n_scenes or n_scenes < 1:
+        raise InvalidInputError(f"the number of scenes must be at least 1, got {n_scenes}")
+    if int(workers) != workers or workers < 1:
+        raise InvalidInputError(f"workers must be a positive integer, got {workers}")
+    for s in skills:  # fail fast on a missing RAIL folder, before any process starts
+        _demos_path(s, source, rail_dir)
+    tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
+    rows: dict[tuple[str, str], BenchmarkRow] = {}
+    if workers == 1:
+        for t in tasks:
+            rows[t[:2]] = row = _run_task(t)
+            if on_done:
+                on_done(row)
+    else:
+        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+            for t, row in zip(tasks, pool.map(_run_task, tasks)):
+                rows[t[:2]] = row
+                if on_done:
+                    on_done(row)
+    return [rows[t[:2]] for t in tasks]
+
+
+def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:
+    """Write ``benchmark.csv`` and ``benchmark.md`` into ``out``."""
+    out = Path(out)
+    csv_path, md_path = out / "benchmark.csv", out / "benchmark.md"
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow([getattr(r, c) if not isinstance(getattr(r, c), float) else f"{getattr(r, c):.6g}"
+                        for c in COLUMNS])
+    md_path.write_text(markdown_table(rows) + (f"\nWall time {wall_time_s:.1f} s.\n" if wall_time_s else ""))
+    return csv_path, md_path
+
+
+def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
+    """Success rate (via-hit rate) per method and skill, one table per data source."""
+    lines = []
+    for source in dict.fromkeys(r.source for r in rows):
+        sub = [r for r in rows if r.source == source]
+        skills = list(dict.fromkeys(r.skill for r in sub))
+        methods = list(dict.fromkeys(r.method for r in sub))
+        n = sub[0].scenes
+        lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
+                  "| method | " + " | ".join(skills) + " |", "|---|" + "---:|" * len(skills)]
+        for m in methods:
+            cells = []
+            for s in skills:
+                r = next(x for x in sub if x.skill == s and x.method == m)
+                via = "" if r.via_hit_rate is None else f" ({r.via_hit_rate:.0%})"
+                cells.append(f"{r.success_rate:.0%}{via}")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run(out: Path, **kwargs) -> tuple[list[BenchmarkRow], float]:
+    """Benchmark and write the tables; returns the rows and the wall time."""
+    t0 = time.perf_counter()
+    rows = benchmark(**kwargs)
+    wall = time.perf_counter() - t0
+    write_tables(rows, out, wall)
+    return rows, wall

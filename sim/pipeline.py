@@ -1,0 +1,201 @@
+"""The main job: demonstrations -> learned skill -> reproductions in new scenes -> validation.
+
+:func:`learn_skill` fits MCCB on a :class:`~sim.skill_data.DemonstrationSet`;
+:func:`reproduce_in_scene` turns a scene layout into the reproduction's
+constraints (start, goal, via points from the props) and solves it, adding
+the table as an inequality constraint only where the equality-constrained
+reproduction would dip below it; :func:`run_skill` does the whole job and
+writes ``report.json``, ``skill.npz`` and a video.
+
+``report.json`` (schema ``mccb.sim.run/1``):
+
+==================  =============================================================
+key                 meaning
+==================  =============================================================
+``skill``           the skill
+``demonstrations``  source, count, duration (s), via nodes
+``weights``         ``alpha``, ``beta``, ``w`` (cartesian, tangent, laplacian)
+``success_rate``    fraction of scenes whose task succeeded
+``via_hit_rate``    fraction of via points hit over all scenes
+``scenes``          per scene: ``seed``, ``layout``, ``table_bound_used``, and the
+                    sim report (``mccb.sim.report/1``, see :mod:`sim.report`)
+``timings_s``       ``demonstrate``/``load``, ``learn``, ``reproduce``, ``simulate``, ``total``
+==================  =============================================================
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Protocol, Sequence
+
+import numpy as np
+
+from sim.exceptions import InvalidInputError
+from sim.randomize import PROP_RANGE, START_RANGE, random_layouts
+from sim.skill_data import N_NODES, DemonstrationSet, load_demonstrations
+from sim.skills import SkillLayout
+
+__all__ = ["learn_skill", "reproduce_in_scene", "run_skill", "RunResult", "TABLE_CLEARANCE", "prepare_output"]
+
+RUN_SCHEMA = "mccb.sim.run/1"
+#: Lowest tool-centre height above the table a reproduction may plan (m).
+TABLE_CLEARANCE = 0.02
+
+
+class Reproducer(Protocol):
+    def reproduce(self, start, goal, via=None, **kwargs) -> np.ndarray: ...
+
+
+def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "auto", random_state: int = 0):
+    """Preprocess (paper protocol) and fit :class:`mccb.MCCB` with the skill's via nodes."""
+    import mccb
+
+    D = mccb.preprocess(demos.raw, n_nodes=N_NODES, align=True, smooth=True)
+    return mccb.MCCB(n_components=5, weights=weights, random_state=random_state).fit(D, via_nodes=demos.via_nodes), D
+
+
+def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequence[int],
+                       clearance: float = TABLE_CLEARANCE) -> tuple[np.ndarray, bool]:
+    """The reproduction for a scene, and whether the table bound had to be imposed.
+
+    Start, goal and via points come from the layout (:meth:`SkillLayout.targets`).
+    An MCCB model that would dip below ``table + clearance`` is solved again with
+    the lower bound ``z >= table + clearance`` (the cvxpy path); other models
+    (baselines) are returned as they are.
+    """
+    targets = layout.targets()
+    if len(targets["via"]) != len(via_nodes):
+        raise InvalidInputError(f"{layout.skill} scenes have {len(targets['via'])} via point(s) but "
+                                f"{len(via_nodes)} via node(s) were given")
+    via = {int(n): p for n, p in zip(via_nodes, targets["via"])}
+    X = model.reproduce(targets["start"], targets["goal"], via)
+    floor = layout.table_z() + clearance
+    if np.min(X[:, 2]) < floor - 1e-9 and hasattr(model, "encoding_"):
+        lower = [-np.inf, -np.inf, floor]
+        return model.reproduce(targets["start"], targets["goal"], via, lower=lower), True
+    return X, False
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_skill` produced."""
+
+    report: dict[str, Any]
+    out: Path
+
+    @property
+    def success_rate(self) -> float:
+        return float(self.report["success_rate"])
+
+
+def prepare_output(out: Path, force: bool, markers: Sequence[str]) -> Path:
+    """Create ``out``; refuse one that already holds a run unless ``force``."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InvalidInputError(f"--out {out} exists and is not a directory")
+    held = [m for m in markers if (out / m).exists()]
+    if held and not force:
+        raise InvalidInputError(f"{out} already holds an earlier run ({', '.join(held)}); choose another --out "
+                                "or pass --force to replace it")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10, seed: int = 0,
+              out: str | Path | None = None, video: str = "first", force: bool = False,
+              camera: str = "front", prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
+              progress: Callable[[str], None] | None = None, bar: Callable[[int], Any] | None = None) -> RunResult:
+    """Learn ``skill`` from demonstrations and validate it in ``n_scenes`` new scenes.
+
+    Args:
+        skill: ``picking``, ``pressing`` or ``pushing``.
+        demos: A demonstrations file (.mat RAIL format or .npz); default the embedded ones.
+        n_scenes: New randomised scenes K (>= 1).
+        seed: Seed of the scenes.
+        out: Output folder (default ``runs/<skill>``).
+        video: ``"first"`` (the first scene), ``"all"`` or ``"none"``.
+        force: Replace an earlier run in ``out``.
+        camera: Video camera.
+        prop_range, start_range: Largest prop and start offsets of new scenes (m).
+        progress: Called with status lines.
+        bar: ``bar(total)`` returns a progress bar with ``update()``/``close()``.
+    """
+    if video not in ("first", "all", "none"):
+        raise InvalidInputError(f"video must be 'first', 'all' or 'none', got {video!r}")
+    if isinstance(n_scenes, bool) or int(n_scenes) != n_scenes or n_scenes < 1:
+        raise InvalidInputError(f"the number of scenes must be at least 1, got {n_scenes}")
+    say = progress or (lambda _msg: None)
+    t_start = time.perf_counter()
+    data = load_demonstrations(skill, demos)  # validates the skill and the file first
+    out = prepare_output(Path(out) if out is not None else Path("runs") / skill, force,
+                         ["report.json", "skill.npz"])
+    for old in out.glob("scene_*.mp4"):
+        old.unlink()
+    t_loaded = time.perf_counter()
+    say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
+    model, _ = learn_skill(data)
+    model.save(out / "skill.npz")
+    t_learned = time.perf_counter()
+    layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
+
+    from sim.api import track
+
+    scenes, t_reproduce, t_sim = [], 0.0, 0.0
+    pbar = bar(n_scenes) if bar is not None else None
+    for k, layout in enumerate(layouts):
+        t0 = time.perf_counter()
+        X, bounded = reproduce_in_scene(model, layout, data.via_nodes)
+        t1 = time.perf_counter()
+        film = video == "all" or (video == "first" and k == 0)
+        path = out / f"scene_{k:02d}.mp4" if film else None
+        result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, video=path,
+                       camera=camera)
+        t_reproduce += t1 - t0
+        t_sim += time.perf_counter() - t1
+        scenes.append({"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
+                       "report": result.report})
+        if pbar is not None:
+            pbar.update(1)
+    if pbar is not None:
+        pbar.close()
+    vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
+    report = {
+        "schema": RUN_SCHEMA,
+        "skill": skill,
+        "demonstrations": {"source": data.source, "count": len(data.raw), "duration_s": round(data.duration, 4),
+                           "via_nodes": data.via_nodes, "n_nodes": N_NODES},
+        "weights": {"alpha": model.alpha_.tolist(), "beta": model.beta_.tolist(), "w": model.weights_.tolist()},
+        "n_scenes": n_scenes,
+        "seed": seed,
+        "prop_range_m": prop_range,
+        "start_range_m": start_range,
+        "success_rate": float(np.mean([s["report"]["success"] for s in scenes])),
+        "via_hit_rate": float(np.mean(vias)) if vias else None,
+        "scenes": scenes,
+        "videos": sorted(p.name for p in out.glob("scene_*.mp4")),
+        "timings_s": {"load": round(t_loaded - t_start, 3), "learn": round(t_learned - t_loaded, 3),
+                      "reproduce": round(t_reproduce, 3), "simulate": round(t_sim, 3),
+                      "total": round(time.perf_counter() - t_start, 3)},
+    }
+    (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
+    return RunResult(report=report, out=out)
+
+
+def summary_table(report: dict[str, Any]) -> str:
+    """A console table of a run: one row per scene, and the totals."""
+    rows = ["scene  success  via hits  goal err (mm)  tracking RMSE (mm)  table bound"]
+    for s in report["scenes"]:
+        r = s["report"]
+        hits = sum(v["hit"] for v in r["via_points"])
+        goal = r["goal_error_m"]
+        rows.append(f"{s['scene']:>5}  {'yes' if r['success'] else 'NO':>7}  {hits:>4}/{len(r['via_points']):<3}  "
+                    f"{(goal or 0) * 1e3:>13.1f}  {r['tracking_rmse_m'] * 1e3:>18.1f}  "
+                    f"{'yes' if s['table_bound_used'] else 'no':>11}")
+    w = report["weights"]
+    rows.append(f"success rate {report['success_rate']:.0%} over {report['n_scenes']} new scenes; "
+                f"alpha = {np.round(w['alpha'], 3).tolist()}, w = {np.round(w['w'], 3).tolist()}; "
+                f"{report['timings_s']['total']:.1f} s")
+    return "\n".join(rows)

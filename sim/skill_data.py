@@ -1,0 +1,164 @@
+"""Where a skill's demonstrations come from, and what they say about its scenes.
+
+:func:`load_demonstrations` returns a :class:`DemonstrationSet`: the raw
+demonstrations (skill frame, metres), their duration, the via nodes the skill
+is learned and reproduced with, and the nominal scene layout around which new
+scenes are drawn. Sources:
+
+* ``None`` -- the embedded default demonstrations, recorded by
+  :class:`sim.demonstrator.Demonstrator` (``scripts/make_demos.py``) and
+  shipped in the package as ``sim/data/<skill>_demos.mat``;
+* a RAIL-format ``.mat`` file (the paper's recordings among them: picking in
+  the Panda base frame, pressing and pushing in the object's frame, which
+  the skill's task frame maps into the arm's workspace);
+* a ``.npz`` written by :meth:`Demonstrations.save_npz`.
+
+Via nodes (of 100): the file's own ``via_nodes`` entry if it has one, else the
+paper's picking nodes 31 and 64, for pressing the node where the first press
+bottoms out (the lowest node before the path rises between the presses), and
+none for pushing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from sim.exceptions import InvalidInputError, InvalidLayoutError
+from sim.skills import SkillLayout, layout_class
+
+__all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES", "infer_via_nodes"]
+
+#: Nodes of every learned skill (the paper's protocol).
+N_NODES = 100
+_DEFAULT_VIA = {"picking": [31, 64], "pushing": []}
+
+
+@dataclass
+class DemonstrationSet:
+    """Demonstrations of one skill and what the job needs to know about them.
+
+    Attributes:
+        skill: The skill name.
+        raw: N arrays (T_i, 3), skill frame (m).
+        duration: Mean demonstration duration (s).
+        via_nodes: Via nodes of the learned skill (of :data:`N_NODES`).
+        layout: Nominal scene: the skill's default for the embedded data, else
+            laid out from the demonstrations' mean path.
+        source: Where they came from (a path, or ``"embedded"``).
+    """
+
+    skill: str
+    raw: list[np.ndarray]
+    duration: float
+    via_nodes: list[int]
+    layout: SkillLayout
+    source: str
+    extra: dict = field(default_factory=dict)
+
+
+def embedded_path(skill: str) -> Path:
+    """Path of the embedded demonstrations of ``skill`` (inside the installed package)."""
+    layout_class(skill)
+    local = Path(__file__).resolve().parent / "data" / f"{skill}_demos.mat"
+    try:
+        candidate = Path(str(resources.files("sim") / "data" / f"{skill}_demos.mat"))
+    except (ModuleNotFoundError, TypeError):  # pragma: no cover
+        candidate = local
+    return candidate if candidate.is_file() else local
+
+
+def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | None]:
+    """Positions, times and optional via nodes from a .mat (RAIL) or .npz file."""
+    if not path.is_file():
+        raise InvalidInputError(f"demonstrations file not found: {path}")
+    if path.suffix.lower() == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                pos, times = f["positions"], f["times"]
+                via = [int(v) for v in f["via_nodes"]] if "via_nodes" in f.files else None
+        except (OSError, ValueError, KeyError) as exc:
+            raise InvalidInputError(f"{path} is not a demonstrations .npz (positions, times): {exc}") from exc
+        if pos.ndim != 3 or times.shape != pos.shape[:2]:
+            raise InvalidInputError(f"{path}: positions must be (N, T, 3) and times (N, T); got {pos.shape}, "
+                                    f"{times.shape}")
+        return list(pos), list(times), via
+    from mccb.datasets import load_rail
+
+    positions, times = load_rail(path, return_time=True)
+    via = None
+    try:
+        from scipy.io import loadmat
+
+        m = loadmat(path, variable_names=["via_nodes"])
+        if "via_nodes" in m:
+            via = [int(v) for v in np.ravel(m["via_nodes"])]
+    except Exception:  # noqa: BLE001 - the optional entry; load_rail already validated the file
+        via = None
+    return positions, times, via
+
+
+def infer_via_nodes(skill: str, D: np.ndarray) -> list[int]:
+    """The via nodes for preprocessed demonstrations D (N, 100, 3) without a ``via_nodes`` entry."""
+    if skill in _DEFAULT_VIA:
+        return list(_DEFAULT_VIA[skill])
+    from sim.skills.pressing import PRESS_SEPARATION
+
+    mean = D.mean(axis=0)
+    high = np.nonzero(mean[:, 2] >= mean[-1, 2] + PRESS_SEPARATION)[0]
+    if len(high) == 0 or high[-1] < 1:
+        raise InvalidInputError(
+            "the pressing demonstrations do not show two presses: their mean path never rises "
+            f"{PRESS_SEPARATION} m above its end between them"
+        )
+    return [int(np.argmin(mean[: high[-1], 2]))]
+
+
+def load_demonstrations(skill: str, path: str | Path | None = None) -> DemonstrationSet:
+    """Load a skill's demonstrations (see the module doc).
+
+    Raises:
+        InvalidInputError: an unknown skill (the message lists the valid ones),
+            a missing or malformed file, demonstrations that are not 3-D, or
+            demonstrations whose scene cannot be laid out in the arm's
+            workspace (the message names the point).
+    """
+    from mccb import preprocess
+
+    cls = layout_class(skill)
+    source = "embedded" if path is None else str(path)
+    file = embedded_path(skill) if path is None else Path(path)
+    if path is None and not file.is_file():
+        raise InvalidInputError(f"the embedded {skill} demonstrations are missing ({file}); reinstall mccb or "
+                                "regenerate them with scripts/make_demos.py")
+    positions, times, via = _read(file)
+    dims = {p.shape[1] for p in positions}
+    if dims != {3}:
+        raise InvalidInputError(f"{file}: {skill} demonstrations must be 3-D tool positions, got dimension "
+                                f"{sorted(dims)}")
+    if len(positions) < 2:
+        raise InvalidInputError(f"{file}: at least two demonstrations are needed, found {len(positions)}")
+    duration = float(np.mean([t[-1] - t[0] for t in times]))
+    D = preprocess(positions, n_nodes=N_NODES)
+    if via is None:
+        via = infer_via_nodes(skill, D)
+    if any(not 0 < v < N_NODES - 1 for v in via):
+        raise InvalidInputError(f"{file}: via nodes {via} must lie strictly inside [0, {N_NODES - 1}]")
+    expected = len(cls().via_points())
+    if len(via) != expected:
+        raise InvalidInputError(f"{file}: {skill} needs {expected} via node(s), the file gives {via}")
+    if path is None:
+        layout = cls()
+    else:
+        mean = D.mean(axis=0)
+        try:
+            layout = cls.from_trajectory(mean, via)
+        except InvalidLayoutError as exc:
+            raise InvalidInputError(
+                f"{file}: the demonstrations' {skill} scene does not fit the arm's workspace: {exc}"
+            ) from exc
+    return DemonstrationSet(skill, positions, duration, list(via), layout, source)
+
