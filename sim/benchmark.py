@@ -29,7 +29,7 @@ import numpy as np
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
 
-__all__ = ["METHODS", "benchmark", "BenchmarkRow", "write_tables"]
+__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
 
 METHODS = ("cartesian", "tangent", "laplacian", "uniform", "mccb", "promp", "dmp")
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
@@ -90,10 +90,11 @@ def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
                         float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
 
 
-def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
-              seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
-              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
-    """Run the benchmark; rows ordered by skill, then method, as given."""
+def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
+             rail_dir: str | None, workers: int) -> None:
+    """Raise :class:`InvalidInputError` for a bad benchmark request, before anything runs."""
+    if not skills or not methods:
+        raise InvalidInputError("give at least one skill and one method")
     for s in skills:
         if s not in SKILLS:
             raise InvalidInputError(f"unknown skill {s!r}; choose from {', '.join(SKILLS)}")
@@ -108,6 +109,13 @@ def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = ME
         raise InvalidInputError(f"workers must be a positive integer, got {workers}")
     for s in skills:  # fail fast on a missing RAIL folder, before any process starts
         _demos_path(s, source, rail_dir)
+
+
+def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
+              seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
+              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given."""
+    validate(skills, methods, n_scenes, source, rail_dir, workers)
     tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
     rows: dict[tuple[str, str], BenchmarkRow] = {}
     if workers == 1:

@@ -1,4 +1,4 @@
-"""Command line of the simulator: ``mccb sim track ...`` (and future sim commands).
+"""Command line of the simulator: ``mccb sim track|demonstrate``, ``mccb run``, ``mccb benchmark sim``.
 
 :func:`main` receives the arguments *including* the command word, as
 ``mccb.cli`` delegates them (``["sim", "track", "x.npy", "--skill", "picking"]``).
@@ -10,10 +10,16 @@ why); 2 bad input (unreadable, NaN or ill-shaped trajectory, via node out of ran
 unknown skill or camera, bad robot file) or a request that cannot run (no OpenGL for
 ``--video``), with a one-line message on stderr and no traceback.
 
+``mccb run`` exits 0 when the job ran (its report gives the success rate) and
+2 for bad input; ``mccb benchmark sim`` likewise.
+
 Example::
 
     mccb sim track reproduction.npy --skill picking --via-nodes 31,64 \\
         --video out.mp4 --report out.json --camera side
+    mccb sim demonstrate pressing --out pressing_demos.mat
+    mccb run picking --scenes 10 --out runs/picking
+    mccb benchmark sim --scenes 10 --out bench/
 """
 
 from __future__ import annotations
@@ -83,7 +89,131 @@ def build_sim_parser() -> argparse.ArgumentParser:
     track.add_argument("--width", type=int, default=640, help="video width in pixels (default 640)")
     track.add_argument("--height", type=int, default=480, help="video height in pixels (default 480)")
     track.set_defaults(handler=run_track)
+
+    demo = sub.add_parser(
+        "demonstrate", help="record demonstrations of a skill with the sim demonstrator",
+        description="Record N kinesthetic-style demonstrations of SKILL in the sim (randomised start and "
+                    "props, minimum-jerk motion with human-like variation, tracked by the arm) and save them "
+                    "in the RAIL .mat format or as .npz.",
+    )
+    demo.add_argument("skill", metavar="SKILL", help="one of: " + ", ".join(SKILL_NAMES))
+    demo.add_argument("--out", required=True, metavar="FILE", help="output file, .mat (RAIL format) or .npz")
+    demo.add_argument("--n-demos", type=int, default=6, help="number of demonstrations (default 6)")
+    demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    demo.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    demo.set_defaults(handler=run_demonstrate)
     return parser
+
+
+def _bar(desc: str):
+    from tqdm import tqdm
+
+    return lambda total: tqdm(total=total, desc=desc, unit="scene", file=sys.stderr, leave=False)
+
+
+def run_demonstrate(args: argparse.Namespace) -> int:
+    _import_simulator()
+    from sim.demonstrator import Demonstrator
+    from tqdm import tqdm
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".mat", ".npz"):
+        raise InvalidInputError(f"--out must end in .mat or .npz, got {out.name!r}")
+    if out.exists() and not args.force:
+        raise InvalidInputError(f"{out} exists; choose another --out or pass --force to overwrite it")
+    demonstrator = Demonstrator(args.skill, n_demos=args.n_demos, seed=args.seed)
+    with tqdm(total=args.n_demos, desc=f"demonstrating {args.skill}", unit="demo", file=sys.stderr,
+              leave=False) as bar:
+        demos = demonstrator.demonstrate(progress=lambda m: bar.write(m, file=sys.stderr),
+                                         on_demo=lambda _j: bar.update(1))
+    path = demos.save_mat(out) if out.suffix.lower() == ".mat" else demos.save_npz(out)
+    print(f"{args.skill}: {len(demos.positions)} demonstrations ({demos.attempts} attempts) -> {path}")
+    return 0
+
+
+def build_run_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="mccb run",
+        description="The main job: take demonstrations of SKILL (the embedded ones by default), learn it with "
+                    "MCCB, reproduce it in K new randomised scenes, track each with the Panda in MuJoCo, and "
+                    "write report.json, skill.npz and a video into --out.",
+    )
+    parser.add_argument("skill", metavar="SKILL", help="one of: " + ", ".join(SKILL_NAMES))
+    parser.add_argument("--demos", default=None, metavar="FILE",
+                        help="demonstrations to learn from: RAIL .mat (e.g. ../shared/data/rail/"
+                             "subject_5_picking.mat) or .npz (default: the embedded demonstrations)")
+    parser.add_argument("--scenes", type=int, default=10, metavar="K", help="new scenes (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the new scenes (default 0)")
+    parser.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/SKILL)")
+    parser.add_argument("--video", choices=("first", "all", "none"), default="first",
+                        help="which scenes to film (default: the first)")
+    parser.add_argument("--camera", default="front", help="video camera: front, side or top")
+    parser.add_argument("--force", action="store_true", help="replace an earlier run in --out")
+    parser.set_defaults(handler=run_job)
+    return parser
+
+
+def run_job(args: argparse.Namespace) -> int:
+    _, scene, skills = _import_simulator()
+    skills.layout_class(args.skill)
+    if args.camera not in scene.CAMERAS:
+        raise InvalidInputError(f"unknown camera {args.camera!r}; choose from {', '.join(scene.CAMERAS)}")
+    from sim.pipeline import run_skill, summary_table
+
+    result = run_skill(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
+                       video=args.video, force=args.force, camera=args.camera,
+                       progress=lambda m: print(m, file=sys.stderr), bar=_bar(f"{args.skill}: scenes"))
+    print(summary_table(result.report))
+    files = ["report.json", "skill.npz", *result.report["videos"]]
+    print(f"wrote {', '.join(str(result.out / f) for f in files)}")
+    return 0
+
+
+def build_benchmark_parser() -> argparse.ArgumentParser:
+    from sim.benchmark import METHODS
+
+    parser = _Parser(prog="mccb benchmark", description="Benchmarks in the sim.")
+    sub = parser.add_subparsers(dest="subcommand", metavar="SUBCOMMAND", parser_class=_Parser)
+    b = sub.add_parser(
+        "sim", help="success rate of every method on every skill in K new scenes",
+        description="For each skill and method (the five MCCB weightings, ProMP, DMP) learn from the "
+                    "demonstrations, reproduce in K new scenes, track in MuJoCo, and tabulate task success and "
+                    "via-point hits (benchmark.csv, benchmark.md in --out).",
+    )
+    b.add_argument("--skills", default="picking,pressing,pushing", help="comma-separated skills")
+    b.add_argument("--methods", default=",".join(METHODS), help="comma-separated methods")
+    b.add_argument("--scenes", type=int, default=10, metavar="K", help="new scenes per skill (default 10)")
+    b.add_argument("--seed", type=int, default=0, help="seed of the scenes (default 0)")
+    b.add_argument("--source", choices=("embedded", "rail"), default="embedded",
+                   help="demonstrations: the embedded ones, or the RAIL recordings (see --rail-dir)")
+    b.add_argument("--rail-dir", default=None, help="folder of subject_5_<skill>.mat (default ../shared/data/rail "
+                                                     "or $MCCB_RAIL_DIR)")
+    b.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    b.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    b.add_argument("--force", action="store_true", help="replace an earlier benchmark in --out")
+    b.set_defaults(handler=run_benchmark)
+    return parser
+
+
+def run_benchmark(args: argparse.Namespace) -> int:
+    _import_simulator()
+    from tqdm import tqdm
+
+    from sim.benchmark import markdown_table, run, validate
+    from sim.pipeline import prepare_output
+
+    skills = [s for s in args.skills.split(",") if s]
+    methods = [m for m in args.methods.split(",") if m]
+    validate(skills, methods, args.scenes, args.source, args.rail_dir, args.workers)
+    out = prepare_output(Path(args.out), args.force, ["benchmark.csv", "benchmark.md"])
+    with tqdm(total=len(skills) * len(methods), desc="benchmark", unit="method", file=sys.stderr,
+              leave=False) as bar:
+        rows, wall = run(out, skills=skills, methods=methods, n_scenes=args.scenes, seed=args.seed,
+                         source=args.source, rail_dir=args.rail_dir, workers=args.workers,
+                         on_done=lambda r: bar.update(1))
+    print(markdown_table(rows))
+    print(f"wall time {wall:.1f} s; wrote {out / 'benchmark.csv'} and {out / 'benchmark.md'}")
+    return 0
 
 
 def _load_trajectory(path: str) -> np.ndarray:
@@ -148,7 +278,11 @@ def _print_summary(rep: dict, args: argparse.Namespace) -> None:
 
 
 #: Command word -> builder of its parser (each sub-parser sets ``handler``).
-COMMANDS: dict[str, Callable[[], argparse.ArgumentParser]] = {"sim": build_sim_parser}
+COMMANDS: dict[str, Callable[[], argparse.ArgumentParser]] = {
+    "sim": build_sim_parser,
+    "run": build_run_parser,
+    "benchmark": build_benchmark_parser,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
