@@ -97,3 +97,26 @@ def test_an_earlier_run_is_not_overwritten_without_force(tmp_path):
     assert (out / "report.json").read_text() == before
     run_skill("pushing", n_scenes=1, seed=1, out=out, video="none", force=True)
     assert json.loads((out / "report.json").read_text())["seed"] == 1
+
+
+def test_new_scenes_are_seeded_within_their_ranges_and_leave_room_for_the_hand():
+    from sim.randomize import HAND_CLEAR_X, HAND_CLEAR_Y, hand_fits
+    from sim.skills import PickingLayout, PressingLayout
+
+    nominal = PickingLayout()
+    ten = random_layouts(nominal, 10, seed=3)
+    assert random_layouts(nominal, 3, seed=3) == ten[:3]  # scene k does not depend on K
+    assert random_layouts(nominal, 3, seed=4) != ten[:3]
+    for layout in ten:
+        offsets = np.asarray(layout.magnets) - np.asarray(nominal.magnets)
+        assert np.all(np.abs(offsets[:, :2]) <= 0.05) and np.all(offsets[:, 2] == 0)
+        assert np.all(np.abs(np.asarray(layout.start) - nominal.start) <= [0.05, 0.05, 0.025])
+        assert hand_fits(layout)
+    crowded = PickingLayout(magnets=((0.65, 0.0, 0.16), (0.65 + HAND_CLEAR_X / 2, HAND_CLEAR_Y / 2, 0.08)))
+    assert not hand_fits(crowded)
+    pegs = [np.asarray(p.pegs) for p in random_layouts(PressingLayout(), 5, seed=0)]
+    base = np.asarray(PressingLayout().pegs)
+    for p in pegs:  # the pegged base moves as one piece
+        np.testing.assert_allclose(p[1] - p[0], base[1] - base[0], atol=1e-12)
+    with pytest.raises(ValueError, match="at least 1"):
+        random_layouts(nominal, 0)
