@@ -62,7 +62,9 @@ from numpy.typing import ArrayLike, NDArray
 from movement_primitives.dmp import DMP as _DMP
 from movement_primitives.promp import ProMP
 
+from mccb.constraints import PointConstraints
 from mccb.exceptions import InvalidInputError, NotFittedError
+from mccb.model import check_demonstrations
 
 __all__ = ["ProMPBaseline", "DMPBaseline", "constraint_error"]
 
@@ -86,53 +88,16 @@ def _as_float_array(value: Any, name: str) -> FloatArray:
 
 
 def _check_demos(D: ArrayLike) -> FloatArray:
-    arr = _as_float_array(D, "demonstrations D")
-    if arr.ndim != 3:
-        raise InvalidInputError(
-            f"demonstrations D must have shape (N, T, n), got an array with {arr.ndim} "
-            f"dimension(s) and shape {arr.shape}"
-        )
-    N, T, n = arr.shape
-    if N < 2:
-        raise InvalidInputError(f"need at least 2 demonstrations, got {N}")
-    if T < 3:
-        raise InvalidInputError(f"demonstrations need at least 3 nodes (T >= 3), got T={T}")
-    if n < 1:
-        raise InvalidInputError("demonstrations need at least 1 dimension (n >= 1), got n=0")
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise InvalidInputError(
-            "demonstrations D contain NaN or inf "
-            f"(first at demo {bad[0]}, node {bad[1]}, dim {bad[2]})"
-        )
-    return arr.copy()
-
-
-def _check_point(p: ArrayLike, n: int, name: str) -> FloatArray:
-    arr = _as_float_array(p, name)
-    if arr.shape != (n,):
-        raise InvalidInputError(f"{name} must have shape ({n},), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
+    """The core's validation of (N, T, n) demonstrations, plus T >= 3."""
+    arr = check_demonstrations(D, who="this baseline")
+    if arr.shape[1] < 3:
+        raise InvalidInputError(f"demonstrations need at least 3 nodes (T >= 3), got T={arr.shape[1]}")
     return arr
 
 
-def _check_via(via: Via, T: int, n: int) -> dict[int, FloatArray]:
-    if via is None:
-        return {}
-    if not isinstance(via, Mapping):
-        raise InvalidInputError(
-            f"via must be a dict {{node_index: point}} or None, got {type(via).__name__}"
-        )
-    out: dict[int, FloatArray] = {}
-    for key, point in via.items():
-        if isinstance(key, (bool, np.bool_)) or not isinstance(key, numbers.Integral):
-            raise InvalidInputError(f"via node index must be an integer, got {key!r}")
-        k = int(key)
-        if not 0 <= k <= T - 1:
-            raise InvalidInputError(f"via node index {k} is out of range [0, {T - 1}]")
-        out[k] = _check_point(point, n, f"via point at node {k}")
-    return dict(sorted(out.items()))
+def _constraints(start: ArrayLike, goal: ArrayLike, via: Via, T: int, n: int) -> PointConstraints:
+    """Start, goal and via points validated exactly as :meth:`mccb.MCCB.reproduce` does."""
+    return PointConstraints.from_points(start, goal, via, T, n)
 
 
 def _check_positive_int(value: Any, name: str, minimum: int) -> int:
@@ -191,11 +156,8 @@ def constraint_error(X: ArrayLike, start: ArrayLike, goal: ArrayLike, via: Via =
         raise InvalidInputError(f"trajectory X must have shape (T, n) with T >= 2, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError("trajectory X contains NaN or inf")
-    T, n = arr.shape
-    targets = {0: _check_point(start, n, "start"), T - 1: _check_point(goal, n, "goal")}
-    errors = [float(np.linalg.norm(arr[k] - p)) for k, p in targets.items()]
-    errors += [float(np.linalg.norm(arr[k] - p)) for k, p in _check_via(via, T, n).items()]
-    return max(errors)
+    points = _constraints(start, goal, via, *arr.shape)
+    return float(np.max(np.linalg.norm(arr[points.nodes] - points.values, axis=1)))
 
 
 # --------------------------------------------------------------------------
@@ -307,10 +269,10 @@ class ProMPBaseline:
     def reproduce(self, start: ArrayLike, goal: ArrayLike, via: Via = None) -> FloatArray:
         """Mean of the ProMP conditioned on start (node 0), goal (node T-1) and via points.
 
-        Constraints are applied in the order start, goal, via (by node) with
-        ``ProMP.condition_position(y, y_cov, t=k/(T-1), t_max=1)``.  A via
-        point on node 0 or T-1 is a second observation of that node, fused
-        with the start/goal (their mean if they differ).
+        Constraints are applied node by node with
+        ``ProMP.condition_position(y, y_cov, t=k/(T-1), t_max=1)``. They are
+        validated as :meth:`mccb.MCCB.reproduce` validates them (a via point
+        on node 0 or T-1 must equal the start or goal).
 
         Returns
         -------
@@ -318,13 +280,10 @@ class ProMPBaseline:
         """
         self._check_fitted()
         T, n = self.n_nodes_, self.n_dims_
-        s = _check_point(start, n, "start")
-        g = _check_point(goal, n, "goal")
-        vias = _check_via(via, T, n)
+        points = _constraints(start, goal, via, T, n)
         y_cov = (self.obs_std * self.scale_) ** 2 * np.eye(n)
-        constraints: list[tuple[int, FloatArray]] = [(0, s), (T - 1, g), *vias.items()]
         promp = self.promp_
-        for k, point in constraints:
+        for k, point in zip(points.nodes, points.values):
             promp = promp.condition_position(point, y_cov=y_cov, t=k / (T - 1), t_max=1.0)
         Y = promp.mean_trajectory(self._times(T))
         return np.ascontiguousarray(Y, dtype=np.float64)
@@ -423,10 +382,8 @@ class DMPBaseline:
         if not hasattr(self, "dmp_"):
             raise NotFittedError("DMPBaseline is not fitted yet: call fit(D) before reproduce()")
         T, n = self.n_nodes_, self.n_dims_
-        s = _check_point(start, n, "start")
-        g = _check_point(goal, n, "goal")
-        _check_via(via, T, n)  # validated, not enforced
-        self.dmp_.configure(start_y=s.copy(), goal_y=g.copy())
+        points = _constraints(start, goal, via, T, n)  # via points validated, not enforced
+        self.dmp_.configure(start_y=points.values[0].copy(), goal_y=points.values[-1].copy())
         _, Y = self.dmp_.open_loop()
         # open_loop builds its time grid with np.arange(0, tau + dt, dt), which
         # for some T (7, 10, 22, ...) yields T + 1 steps; the first T are the

@@ -84,8 +84,8 @@ def encode(
     return Encoding(costs=tuple(costs), gmms=tuple(gmms))
 
 
-def check_demonstrations(D) -> np.ndarray:
-    """Validate time-aligned demonstrations for :meth:`MCCB.fit`; returns (N, T, n)."""
+def check_demonstrations(D, who: str = "MCCB") -> np.ndarray:
+    """Validate time-aligned demonstrations for :meth:`MCCB.fit`; returns a float copy (N, T, n)."""
     if isinstance(D, np.ndarray):
         arr = D
     else:
@@ -109,7 +109,7 @@ def check_demonstrations(D) -> np.ndarray:
             "mccb.preprocess turns a list of (T_i, n) arrays into one"
         )
     if arr.shape[0] < 2:
-        raise InvalidInputError(f"MCCB needs at least two demonstrations, got {arr.shape[0]}")
+        raise InvalidInputError(f"{who} needs at least two demonstrations, got {arr.shape[0]}")
     if not np.all(np.isfinite(arr)):
         j, t, d = np.argwhere(~np.isfinite(arr))[0]
         raise InvalidInputError(f"demonstration {j} has a NaN or inf at node {t}, axis {d}")

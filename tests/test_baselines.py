@@ -63,9 +63,9 @@ def test_constraint_error_hand_worked() -> None:
 
 def test_constraint_error_rejects_bad_input() -> None:
     X = np.zeros((5, 2))
-    with pytest.raises(InvalidInputError, match="out of range"):
+    with pytest.raises(InvalidInputError, match=r"outside \[0, 4\]"):
         constraint_error(X, [0, 0], [0, 0], {5: [0, 0]})
-    with pytest.raises(InvalidInputError, match=r"start must have shape \(2,\)"):
+    with pytest.raises(InvalidInputError, match="start must be a point of dimension 2"):
         constraint_error(X, [0, 0, 0], [0, 0])
     with pytest.raises(InvalidInputError, match="NaN"):
         constraint_error(np.full((5, 2), np.nan), [0, 0], [0, 0])
@@ -194,8 +194,8 @@ def _bad_fit_inputs() -> list[tuple[str, np.ndarray, str]]:
     return [
         ("nan", nan, "NaN or inf"),
         ("inf", inf, "NaN or inf"),
-        ("2d", D[0], r"shape \(N, T, n\)"),
-        ("one demo", D[:1], "at least 2 demonstrations"),
+        ("2d", D[0], r"an \(N, T, n\) array"),
+        ("one demo", D[:1], "at least two demonstrations"),
         ("too short", D[:, :2], "at least 3 nodes"),
         ("not numeric", np.array([[["a"]]]), "numeric"),
     ]
@@ -212,16 +212,17 @@ def test_fit_rejects_bad_input(cls: type, name: str, data: np.ndarray, message: 
 @pytest.mark.parametrize(
     "kwargs,message",
     [
-        ({"start": np.zeros(2)}, r"start must have shape \(3,\)"),
-        ({"goal": np.zeros(4)}, r"goal must have shape \(3,\)"),
-        ({"start": np.array([0.0, np.nan, 0.0])}, "start contains NaN"),
-        ({"goal": np.array([0.0, np.inf, 0.0])}, "goal contains NaN or inf"),
-        ({"via": {100: np.zeros(3)}}, r"via node index 100 is out of range \[0, 99\]"),
-        ({"via": {-1: np.zeros(3)}}, r"via node index -1 is out of range"),
-        ({"via": {50: np.zeros(2)}}, r"via point at node 50 must have shape \(3,\)"),
-        ({"via": {50: np.array([np.nan, 0, 0])}}, "via point at node 50 contains NaN"),
-        ({"via": {2.5: np.zeros(3)}}, "via node index must be an integer"),
-        ({"via": [np.zeros(3)]}, "via must be a dict"),
+        ({"start": np.zeros(2)}, "start must be a point of dimension 3"),
+        ({"goal": np.zeros(4)}, "goal must be a point of dimension 3"),
+        ({"start": np.array([0.0, np.nan, 0.0])}, "start must be finite"),
+        ({"goal": np.array([0.0, np.inf, 0.0])}, "goal must be finite"),
+        ({"via": {100: np.zeros(3)}}, r"via node 100 is outside \[0, 99\]"),
+        ({"via": {-1: np.zeros(3)}}, r"via node -1 is outside \[0, 99\]"),
+        ({"via": {50: np.zeros(2)}}, "via point at node 50 must be a point of dimension 3"),
+        ({"via": {50: np.array([np.nan, 0, 0])}}, "via point at node 50 must be finite"),
+        ({"via": {2.5: np.zeros(3)}}, "a via node must be an integer index"),
+        ({"via": [np.zeros(3)]}, "via points must be a dict"),
+        ({"via": {0: np.ones(3)}}, "node 0 is given two different points"),
     ],
 )
 def test_reproduce_rejects_bad_input(cls: type, D: np.ndarray, kwargs: dict, message: str) -> None:
