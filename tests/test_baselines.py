@@ -104,7 +104,7 @@ def test_promp_reproduces_shape(D: np.ndarray, promp: ProMPBaseline) -> None:
         assert _rms(X, Xd) < 0.25 * _rms(line, Xd)
 
 
-def test_promp_via_on_endpoint_is_fused(D: np.ndarray, promp: ProMPBaseline) -> None:
+def test_promp_via_repeating_the_start_is_accepted(D: np.ndarray, promp: ProMPBaseline) -> None:
     start, goal = D[0, 0], D[0, -1]
     X = promp.reproduce(start, goal, {0: start})
     assert constraint_error(X, start, goal, {0: start}) < PROMP_TOL
