@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -248,27 +247,13 @@ def test_invalid_input_error_is_value_error() -> None:
 # ---------------------------------------------------------------- real RAIL data
 
 
-def _rail_dir() -> Path:
-    default = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "rail"
-    return Path(os.environ.get("MCCB_RAIL_DIR", default))
-
-
 @pytest.fixture(scope="module")
-def rail_picking() -> np.ndarray:
-    path = _rail_dir() / "subject_5_picking.mat"
-    if not path.is_file():
-        pytest.skip(f"RAIL data not found at {path} (set MCCB_RAIL_DIR to the folder holding subject_5_picking.mat)")
-    from scipy.io import loadmat
+def rail_picking(rail_dir: Path) -> np.ndarray:
+    """RAIL picking resampled to T nodes (the shared rail_dir fixture skips with a how-to without the data)."""
+    from mccb.datasets import load_rail
+    from mccb.preprocessing import resample
 
-    demos = loadmat(str(path))["demos"].ravel()
-    t_new = np.linspace(0.0, 1.0, T)
-    out = []
-    for demo in demos:
-        pos = np.asarray(demo["pos"][0, 0] if demo["pos"].dtype == object else demo["pos"], dtype=float)
-        pos = pos.reshape(3, -1)
-        t_old = np.linspace(0.0, 1.0, pos.shape[1])
-        out.append(np.stack([np.interp(t_new, t_old, pos[d]) for d in range(3)], axis=1))
-    return np.array(out)
+    return np.array([resample(X, T) for X in load_rail(rail_dir / "subject_5_picking.mat")])
 
 
 def test_rail_picking(rail_picking: np.ndarray) -> None:

@@ -12,10 +12,11 @@ import itertools
 import numpy as np
 import pytest
 
+import similaritymeasures  # the test extra
+
 from mccb.exceptions import InvalidInputError
 from mccb.metrics import dtw_path, dtwd, frechet, sea, sse
 
-similaritymeasures = pytest.importorskip("similaritymeasures")
 
 ALL_METRICS = [sse, sea, dtwd, frechet, lambda X, Y: dtw_path(X, Y)[1]]
 ALL_IDS = ["sse", "sea", "dtwd", "frechet", "dtw_path"]
