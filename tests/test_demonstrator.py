@@ -70,3 +70,11 @@ def test_bad_configuration_is_rejected():
         Demonstrator("pushing", timing_jitter=-0.1)
     with pytest.raises(ValueError, match="unknown skill 'juggling'; choose from picking, pressing, pushing"):
         Demonstrator("juggling")
+
+
+def test_the_embedded_demonstrations_are_what_the_demonstrator_records():
+    """The shipped files are not stale: re-recording (seed 0) gives the same paths."""
+    shipped = mccb.datasets.load_rail(embedded_path("pushing"))
+    again = Demonstrator("pushing", n_demos=2, seed=0).demonstrate()
+    for a, b in zip(again.positions, shipped[:2]):
+        np.testing.assert_allclose(a, b, atol=1e-6)
