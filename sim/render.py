@@ -67,26 +67,79 @@ def _use_backend(name: str) -> None:
     gl_context.GLContext = GLContext
 
 
+#: Probe run in a child process: can ``MUJOCO_GL=<argv[1]>`` create a context? (Only mujoco imported.)
+_PROBE = """
+import os, sys
+name = sys.argv[1]
+if name in ("egl", "osmesa"):
+    os.environ["PYOPENGL_PLATFORM"] = name
+import mujoco
+from mujoco.rendering.classic import gl_context
+if name == "egl":
+    from mujoco.egl import GLContext
+    gl_context.GLContext = GLContext
+elif name == "osmesa":
+    from mujoco.osmesa import GLContext
+    gl_context.GLContext = GLContext
+mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16).close()
+"""
+#: The backend that worked in this process, once found.
+_BACKEND: str | None = None
+
+
+def _probe(backend: str) -> str | None:
+    """None when ``backend`` can start an OpenGL context, else why not.
+
+    The probe runs in a child process because a failed context creation leaves
+    MuJoCo's GL loader unusable for the rest of the process (a second attempt with
+    another backend aborts the interpreter), so backends cannot be tried in turn here.
+    """
+    import subprocess
+    import sys
+
+    env = {**os.environ, "MUJOCO_GL": backend}
+    env.pop("PYOPENGL_PLATFORM", None)
+    try:
+        proc = subprocess.run([sys.executable, "-c", _PROBE, backend], capture_output=True, text=True,
+                              env=env, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return str(exc)
+    if proc.returncode == 0:
+        return None
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit code {proc.returncode}"
+
+
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
     """A :class:`mujoco.Renderer` on the user's ``MUJOCO_GL`` or EGL, else OSMesa.
+
+    The first backend that can start (see :func:`_probe`) is remembered for the process.
 
     Raises:
         RenderingUnavailableError: neither backend could create an OpenGL context.
     """
+    global _BACKEND
     import sim
 
-    first = (sim.USER_GL or "egl").lower()
-    errors = []
-    for backend in dict.fromkeys([first, "osmesa"]):
-        try:
-            _use_backend(backend)
-            return mujoco.Renderer(model, height=height, width=width)
-        except Exception as exc:  # the backends raise various types
-            errors.append(f"{backend}: {exc}")
-    raise RenderingUnavailableError(
-        "cannot start offscreen OpenGL (" + "; ".join(errors) + "); install Mesa's EGL "
-        "(libegl1, libgl1-mesa-dri) or OSMesa (libosmesa6), or set MUJOCO_GL"
-    )
+    if _BACKEND is None:
+        first = (sim.USER_GL or "egl").lower()
+        errors = []
+        for backend in dict.fromkeys([first, "osmesa"]):
+            why = _probe(backend)
+            if why is None:
+                _BACKEND = backend
+                break
+            errors.append(f"{backend}: {why}")
+        else:
+            raise RenderingUnavailableError(
+                "cannot start offscreen OpenGL (" + "; ".join(errors) + "); install Mesa's EGL "
+                "(libegl1, libgl1-mesa-dri) or OSMesa (libosmesa6), or set MUJOCO_GL"
+            )
+    _use_backend(_BACKEND)
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:  # the backends raise various types
+        raise RenderingUnavailableError(f"cannot start offscreen OpenGL ({_BACKEND}: {exc})") from exc
 
 
 class VideoRenderer:
