@@ -81,8 +81,8 @@ class EqualitySolver:
         self.bandwidth = self._bandwidth()
         self._bands = np.stack([lower_band(c.H, self.bandwidth) for c in self.costs])  # (C, bw+1, nT)
         N = self.n_nodes * self.n_dims
-        self._partner = np.minimum(np.arange(N)[None, :] + np.arange(self.bandwidth + 1)[:, None], N + self.bandwidth - 1)
-        self._H = [c.H for c in self.costs]
+        # Row j + i of band entry ab[i, j]; indexes a fixed-node mask padded by the bandwidth.
+        self._partner = np.arange(N)[None, :] + np.arange(self.bandwidth + 1)[:, None]
         self._g = np.stack([c.g for c in self.costs])  # (C, nT)
 
     def _bandwidth(self) -> int:
@@ -92,10 +92,6 @@ class EqualitySolver:
             if C.nnz:
                 bw = max(bw, int(np.max(np.abs(C.row - C.col))))
         return bw
-
-    def hessian(self, weights: np.ndarray) -> sp.csr_matrix:
-        """H = sum_c w_c M_c^T M_c."""
-        return sum(w * H for w, H in zip(weights, self._H))  # type: ignore[return-value]
 
     def _columns(self, ab: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Dense columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``."""
