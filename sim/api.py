@@ -61,7 +61,7 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
         X: ``(T, 3)`` tool-centre trajectory in the skill's frame (m).
         skill: ``"picking"``, ``"pressing"`` or ``"pushing"``; may be omitted with ``layout``.
         via_nodes: node indices that must pass through the via points (picking: two;
-            pressing: none or one, the first peg; pushing: none).
+            pressing: none or one, the first peg; pushing: none or one, behind the lid).
         layout: the scene's props; when omitted they are laid out from ``X``
             (:meth:`~sim.skills.base.SkillLayout.from_trajectory`). With a layout the via
             targets are the layout's :meth:`~sim.skills.base.SkillLayout.via_points`.

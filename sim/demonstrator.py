@@ -69,7 +69,7 @@ __all__ = [
 CONTACT_PHASES: dict[str, tuple[float, ...]] = {
     "picking": (31 / 99, 64 / 99),
     "pressing": (45 / 99,),
-    "pushing": (),
+    "pushing": (64 / 99,),
 }
 #: The via nodes (of 100) that the demonstrator's contacts land on, per skill.
 SKILL_VIA_NODES: dict[str, list[int]] = {

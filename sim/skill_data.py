@@ -16,7 +16,8 @@ scenes are drawn. Sources:
 Via nodes (of 100): the file's own ``via_nodes`` entry if it has one, else the
 paper's picking nodes 31 and 64, for pressing the node where the first press
 bottoms out (the lowest node before the path rises between the presses), and
-none for pushing.
+for pushing the node where the mean path has come down behind the lid
+(:meth:`PushingLayout.behind_node`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ __all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES"
 
 #: Nodes of every learned skill (the paper's protocol).
 N_NODES = 100
-_DEFAULT_VIA = {"picking": [31, 64], "pushing": []}
+_DEFAULT_VIA = {"picking": [31, 64]}
 
 
 @dataclass
@@ -105,9 +106,16 @@ def infer_via_nodes(skill: str, D: np.ndarray) -> list[int]:
     """The via nodes for preprocessed demonstrations D (N, 100, 3) without a ``via_nodes`` entry."""
     if skill in _DEFAULT_VIA:
         return list(_DEFAULT_VIA[skill])
+    mean = D.mean(axis=0)
+    if skill == "pushing":
+        from sim.skills.pushing import PushingLayout
+
+        try:
+            return [PushingLayout.behind_node(mean)]
+        except InvalidLayoutError as exc:
+            raise InvalidInputError(f"the pushing demonstrations do not show a push: {exc}") from exc
     from sim.skills.pressing import PRESS_SEPARATION
 
-    mean = D.mean(axis=0)
     high = np.nonzero(mean[:, 2] >= mean[-1, 2] + PRESS_SEPARATION)[0]
     if len(high) == 0 or high[-1] < 1:
         raise InvalidInputError(

@@ -120,3 +120,27 @@ def test_new_scenes_are_seeded_within_their_ranges_and_leave_room_for_the_hand()
         np.testing.assert_allclose(p[1] - p[0], base[1] - base[0], atol=1e-12)
     with pytest.raises(ValueError, match="at least 1"):
         random_layouts(nominal, 0)
+
+
+def test_pushing_must_come_down_behind_the_lid():
+    from sim.skills import PushingLayout
+
+    layout = PushingLayout()
+    X, via = layout.scripted_path(60)
+    assert via == [PushingLayout.behind_node(X)]
+    np.testing.assert_allclose(X[via[0]], layout.behind(), atol=1e-9)
+    good = track(X, layout=layout, via_nodes=via)
+    assert good.success and good.report["via_points"][0]["hit"]
+    early = X.copy()
+    early[: via[0] + 1, 1] += 0.05  # come down 5 cm early: onto the open lid
+    bad = track(early, layout=layout, via_nodes=via)
+    assert not bad.report["via_points"][0]["hit"] and not bad.report["all_via_points_hit"]
+
+
+def test_rail_pushing_gets_its_via_node_from_the_recorded_descent(rail_dir):
+    data = load_demonstrations("pushing", rail_dir / "subject_5_pushing.mat")
+    (node,) = data.via_nodes
+    assert 0 < node < 99
+    layout = data.layout
+    assert layout.lid_travel >= 0.015
+    assert np.linalg.norm(layout.behind() - layout.via_points()[0]) == 0.0

@@ -16,7 +16,12 @@ push it shut. Layouts are accepted with ``push_end`` 0.04-0.35 m above the table
 
 **Predicate**: the lid is within :data:`CLOSED_TOLERANCE` (0.01 m) of closed at the end.
 
-**Targets**: no via points; goal = ``push_end``.
+**Targets**: one via point, :meth:`PushingLayout.behind`: the tool centre down at push
+height, :data:`TOOL_CLEARANCE` behind the open lid, where the push starts; goal =
+``push_end``. The paper's pushing protocol constrains only the start and goal; a
+reproduction in a moved scene is then free to come down a few centimetres early, onto
+the lid instead of behind it (2 of 100 new scenes in one measurement), which the via
+point rules out. :meth:`PushingLayout.behind_node` finds the node of a recorded path.
 """
 
 from __future__ import annotations
@@ -46,6 +51,8 @@ BOX_LENGTH = 0.16
 CLOSED_TOLERANCE = 0.01
 #: Dry friction (N) and viscous damping (N s/m) of the lid slide.
 LID_FRICTION, LID_DAMPING = 1.0, 5.0
+#: A path is down at push height within this distance (m) of its final height.
+PUSH_HEIGHT_TOLERANCE = 0.005
 #: Horizontal clearance (m) between the descending tool and the open lid, used to infer travel.
 TOOL_CLEARANCE = 0.028
 
@@ -56,7 +63,7 @@ class PushingLayout(SkillLayout):
 
     skill: ClassVar[str] = "pushing"
     frame: ClassVar[TaskFrame] = TaskFrame(-np.pi / 2, (0.60, 0.35, 0.12), "object frame of the box")
-    n_via: ClassVar[int] = 0
+    n_via: ClassVar[int] = 1
 
     start: Vec3 = (0.05, -0.40, 0.20)
     push_end: Vec3 = (0.0, -0.095, -0.04)
@@ -79,7 +86,27 @@ class PushingLayout(SkillLayout):
         return np.asarray(self.push_end, float)
 
     def via_points(self) -> np.ndarray:
-        return np.zeros((0, 3))
+        return self.behind()[None, :]
+
+    def behind(self) -> np.ndarray:
+        """Where the push starts: push height, :data:`TOOL_CLEARANCE` behind the open lid (skill frame)."""
+        return np.asarray(self.push_end, float) - np.array([0.0, self.lid_travel + TOOL_CLEARANCE, 0.0])
+
+    @staticmethod
+    def behind_node(X: np.ndarray) -> int:
+        """The node at which a pushing path has come down behind the lid to push height.
+
+        After the path's last node above the lid top (:data:`LID_ABOVE` over its final
+        height), the first node within :data:`PUSH_HEIGHT_TOLERANCE` of its final height.
+        """
+        X = validate_trajectory(X)
+        end_z = X[-1, 2]
+        above = np.nonzero(X[:, 2] > end_z + LID_ABOVE)[0]
+        start = int(above[-1]) + 1 if len(above) else 0
+        down = np.nonzero(X[start:, 2] <= end_z + PUSH_HEIGHT_TOLERANCE)[0]
+        if len(above) == 0 or len(down) == 0 or start + down[0] >= len(X) - 1:
+            raise InvalidLayoutError("the pushing path never comes down from above the lid before its end")
+        return start + int(down[0])
 
     @property
     def lid_top(self) -> float:
@@ -92,9 +119,8 @@ class PushingLayout(SkillLayout):
 
     def keypoints(self) -> tuple[np.ndarray, list[int]]:
         """Start, then down behind the open lid and along ``+y`` until it is shut."""
-        end = np.asarray(self.push_end, float)
-        behind = end - np.array([0.0, self.lid_travel + TOOL_CLEARANCE, 0.0])
-        return np.array([self.start, behind + [0.0, 0.0, 0.06], behind, end]), []
+        behind = self.behind()
+        return np.array([self.start, behind + [0.0, 0.0, 0.06], behind, self.goal]), [2]
 
     @classmethod
     def from_trajectory(cls, X: np.ndarray, via_nodes: Sequence[int] | None = None) -> "PushingLayout":
