@@ -26,12 +26,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from mccb.evaluation.protocol import METHODS
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
 
 __all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
 
-METHODS = ("cartesian", "tangent", "laplacian", "uniform", "mccb", "promp", "dmp")
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
            "mean_tracking_rmse_m")
 
@@ -56,28 +56,16 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
     return str(rail_path(skill, rail_dir))
 
 
-def _method(name: str, model, D: np.ndarray):
-    from mccb.baselines import DMPBaseline, ProMPBaseline
-
-    if name == "mccb":
-        return model
-    if name == "promp":
-        return ProMPBaseline().fit(D)
-    if name == "dmp":
-        return DMPBaseline().fit(D)
-    return model.with_weights(name)
-
-
 def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
     skill, method, source, rail_dir, n_scenes, seed = task
     from sim.api import track
-    from sim.pipeline import learn_skill, reproduce_in_scene
+    from mccb.evaluation.protocol import fit_methods
+    from sim.pipeline import reproduce_in_scene
     from sim.randomize import random_layouts
     from sim.skill_data import load_demonstrations
 
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
-    model, D = learn_skill(data)
-    reproducer = _method(method, model, D)
+    reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
     successes, hits, goal_errors, rmses = [], [], [], []
     for layout in random_layouts(data.layout, n_scenes, seed):
         X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)

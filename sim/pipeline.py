@@ -50,11 +50,10 @@ class Reproducer(Protocol):
 
 
 def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "auto", random_state: int = 0):
-    """Preprocess (paper protocol) and fit :class:`mccb.MCCB` with the skill's via nodes."""
+    """Fit :class:`mccb.MCCB` on the preprocessed demonstrations with the skill's via nodes."""
     import mccb
 
-    D = mccb.preprocess(demos.raw, n_nodes=N_NODES, align=True, smooth=True)
-    return mccb.MCCB(n_components=5, weights=weights, random_state=random_state).fit(D, via_nodes=demos.via_nodes), D
+    return mccb.MCCB(n_components=5, weights=weights, random_state=random_state).fit(demos.D, via_nodes=demos.via_nodes)
 
 
 def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequence[int],
@@ -92,16 +91,10 @@ class RunResult:
 
 
 def prepare_output(out: Path, force: bool, markers: Sequence[str]) -> Path:
-    """Create ``out``; refuse one that already holds a run unless ``force``."""
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InvalidInputError(f"--out {out} exists and is not a directory")
-    held = [m for m in markers if (out / m).exists()]
-    if held and not force:
-        raise InvalidInputError(f"{out} already holds an earlier run ({', '.join(held)}); choose another --out "
-                                "or pass --force to replace it")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    """Create ``out``; refuse one that already holds a run (any of ``markers``) unless ``force``."""
+    from mccb.output import prepare_output_dir
+
+    return prepare_output_dir(out, force, [m for m in markers if (Path(out) / m).exists()])
 
 
 def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10, seed: int = 0,
@@ -136,7 +129,7 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         old.unlink()
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
-    model, _ = learn_skill(data)
+    model = learn_skill(data)
     model.save(out / "skill.npz")
     t_learned = time.perf_counter()
     layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)

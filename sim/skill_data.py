@@ -28,14 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
+from mccb.evaluation.protocol import N_NODES, via_nodes_of
 from sim.exceptions import InvalidInputError, InvalidLayoutError
 from sim.skills import SkillLayout, layout_class
 
 __all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES", "infer_via_nodes"]
 
-#: Nodes of every learned skill (the paper's protocol).
-N_NODES = 100
-_DEFAULT_VIA = {"picking": [31, 64]}
+_DEFAULT_VIA = {"picking": list(via_nodes_of("picking"))}
 
 
 @dataclass
@@ -45,6 +44,7 @@ class DemonstrationSet:
     Attributes:
         skill: The skill name.
         raw: N arrays (T_i, 3), skill frame (m).
+        D: (N, 100, 3) the same preprocessed as in the paper (:func:`mccb.preprocess`).
         duration: Mean demonstration duration (s).
         via_nodes: Via nodes of the learned skill (of :data:`N_NODES`).
         layout: Nominal scene: the skill's default for the embedded data, else
@@ -54,6 +54,7 @@ class DemonstrationSet:
 
     skill: str
     raw: list[np.ndarray]
+    D: np.ndarray
     duration: float
     via_nodes: list[int]
     layout: SkillLayout
@@ -150,7 +151,7 @@ def load_demonstrations(skill: str, path: str | Path | None = None) -> Demonstra
     if len(positions) < 2:
         raise InvalidInputError(f"{file}: at least two demonstrations are needed, found {len(positions)}")
     duration = float(np.mean([t[-1] - t[0] for t in times]))
-    D = preprocess(positions, n_nodes=N_NODES)
+    D = preprocess(positions, n_nodes=N_NODES, align=True, smooth=True)
     if via is None:
         via = infer_via_nodes(skill, D)
     if any(not 0 < v < N_NODES - 1 for v in via):
@@ -168,5 +169,5 @@ def load_demonstrations(skill: str, path: str | Path | None = None) -> Demonstra
             raise InvalidInputError(
                 f"{file}: the demonstrations' {skill} scene does not fit the arm's workspace: {exc}"
             ) from exc
-    return DemonstrationSet(skill, positions, duration, list(via), layout, source)
+    return DemonstrationSet(skill, positions, D, duration, list(via), layout, source)
 

@@ -31,7 +31,7 @@ def test_learned_skill_succeeds_in_new_scenes(skill, tmp_path):
 @pytest.fixture(scope="module")
 def picking_case():
     data = load_demonstrations("picking")
-    model, _ = learn_skill(data)
+    model = learn_skill(data)
     layout = random_layouts(data.layout, 1, seed=5)[0]
     return data, model, layout
 

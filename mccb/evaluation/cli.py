@@ -19,6 +19,7 @@ from typing import Sequence
 from mccb.datasets import RAIL_DIR_ENV, RAIL_SKILLS
 from mccb.evaluation.protocol import DATASET_CHOICES, DATASETS, METHODS, PROTOCOLS
 from mccb.exceptions import InvalidInputError
+from mccb.output import prepare_output_dir
 
 __all__ = ["main", "build_parser", "RESULT_FILES", "existing_results"]
 
@@ -116,20 +117,7 @@ def _check_rail(skills: Sequence[str], rail_dir: str | None) -> str | None:
 
 
 def _check_out(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise InvalidInputError(f"--out {out} is a file, not a folder")
-    found = existing_results(out)
-    if found and not force:
-        shown = ", ".join(found[:4]) + (", ..." if len(found) > 4 else "")
-        raise InvalidInputError(
-            f"{out} already holds results ({shown}); pass --force to replace them, or choose another --out"
-        )
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InvalidInputError(f"cannot create the output folder {out}: {exc.strerror or exc}") from exc
-    if not os.access(out, os.W_OK):
-        raise InvalidInputError(f"the output folder {out} is not writable")
+    prepare_output_dir(out, force, existing_results(out))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

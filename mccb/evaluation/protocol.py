@@ -56,6 +56,7 @@ __all__ = [
     "skills_of",
     "load_demonstrations",
     "constraints_of",
+    "fit_methods",
     "run_skill",
 ]
 
@@ -220,7 +221,7 @@ def constraints_of(
     return demo[0].copy(), demo[-1].copy(), {int(k): demo[k].copy() for k in via_nodes}
 
 
-def _fit_methods(
+def fit_methods(
     D: FloatArray, methods: Sequence[str], via_nodes: Sequence[int]
 ) -> tuple[dict[str, _Reproducer], MCCB | None, MCCB | None]:
     """Fit every method on the training demonstrations D.
@@ -293,7 +294,7 @@ def run_skill(task: SkillTask) -> SkillResult:
     weights: list[WeightRecord] = []
     full: MCCB | None = None  # a model fitted on all N demonstrations
     if task.protocol == "train":
-        fitted, auto, full = _fit_methods(D, methods, via_nodes)
+        fitted, auto, full = fit_methods(D, methods, via_nodes)
         if auto is not None:
             weights.append(_weight_record(task, auto, None))
         for j in range(N):
@@ -303,7 +304,7 @@ def run_skill(task: SkillTask) -> SkillResult:
     else:
         for j in range(N):
             train = np.delete(D, j, axis=0)
-            fitted, auto, _ = _fit_methods(train, methods, via_nodes)
+            fitted, auto, _ = fit_methods(train, methods, via_nodes)
             if auto is not None:
                 weights.append(_weight_record(task, auto, j))
             start, goal, via = constraints_of(D[j], via_nodes)
