@@ -77,8 +77,6 @@ SKILL_VIA_NODES: dict[str, list[int]] = {
 }
 #: Nominal demonstration length (s) per skill, near the RAIL recordings' (8.5, 7.7, 5.4 s).
 DURATIONS: dict[str, float] = {"picking": 8.5, "pressing": 7.7, "pushing": 5.4}
-#: Fraction of each segment spent still at a contact (a person's pause on grasping or pressing).
-DWELL = 0.0
 
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
@@ -231,7 +229,8 @@ class Demonstrator:
             tau = min_jerk((s[sel] - t0) / max(t1 - t0, 1e-9))
             a, b = keys[i], keys[i + 1]
             seg = a + np.outer(tau, b - a)
-            if i not in contact and (i + 1) not in contact or lengths[i] > 0.08:
+            touches_contact = i in contact or (i + 1) in contact
+            if not touches_contact or lengths[i] > 0.08:  # free flight, or a long approach
                 seg += np.outer(np.sin(np.pi * tau), _sideways(b - a) * rng.normal(0.0, c.lateral_jitter))
             path[sel] = seg
         contact_samples = [int(np.argmin(np.abs(s - t_keys[k]))) for k in via_keys]
