@@ -65,6 +65,7 @@ from movement_primitives.promp import ProMP
 from mccb.constraints import PointConstraints
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.model import check_demonstrations
+from mccb.validation import check_positive_float, check_positive_int
 
 __all__ = ["ProMPBaseline", "DMPBaseline", "constraint_error"]
 
@@ -101,21 +102,11 @@ def _constraints(start: ArrayLike, goal: ArrayLike, via: Via, T: int, n: int) ->
 
 
 def _check_positive_int(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise InvalidInputError(f"{name} must be an integer, got {value!r}")
-    if int(value) < minimum:
-        raise InvalidInputError(f"{name} must be >= {minimum}, got {value}")
-    return int(value)
+    return check_positive_int(value, name, minimum)
 
 
 def _check_positive_float(value: Any, name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
-    if not np.isfinite(v) or v <= 0.0:
-        raise InvalidInputError(f"{name} must be a finite number > 0, got {value!r}")
-    return v
+    return check_positive_float(value, name)
 
 
 def _data_scale(D: FloatArray) -> float:
@@ -219,7 +210,10 @@ class ProMPBaseline:
         self.obs_std = obs_std
         self.random_state = random_state
 
-    def fit(self, D: ArrayLike) -> "ProMPBaseline":
+    #: Constraints met (to ``obs_std``) by :meth:`reproduce` (see :mod:`mccb.methods`).
+    enforces = frozenset({"start", "goal", "via"})
+
+    def fit(self, D: ArrayLike, via_nodes: Any = None) -> "ProMPBaseline":
         """Learn the weight distribution from (N, T, n) demonstrations.
 
         Each demonstration's weights come from the library's least-squares
@@ -343,8 +337,11 @@ class DMPBaseline:
         self.beta_y = beta_y
         self.regularization = regularization
 
-    def fit(self, D: ArrayLike) -> "DMPBaseline":
-        """Imitate the mean of the (N, T, n) demonstrations."""
+    #: Constraints met exactly by :meth:`reproduce`: the start (the goal only approximately).
+    enforces = frozenset({"start"})
+
+    def fit(self, D: ArrayLike, via_nodes: Any = None) -> "DMPBaseline":
+        """Imitate the mean of the (N, T, n) demonstrations (``via_nodes`` is accepted and unused)."""
         K = _check_positive_int(self.n_weights_per_dim, "n_weights_per_dim", 2)
         alpha_y = _check_positive_float(self.alpha_y, "alpha_y")
         beta_y = _check_positive_float(self.beta_y, "beta_y")

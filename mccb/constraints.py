@@ -19,6 +19,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
+from mccb.validation import check_via_nodes
 
 __all__ = ["PointConstraints", "Bounds", "ViaPoints"]
 
@@ -71,11 +72,7 @@ class PointConstraints:
                     raise InvalidInputError(
                         f"via points must be a dict {{node: point}} or (node, point) pairs, got {item!r}"
                     ) from exc
-                if isinstance(node, (bool, np.bool_)) or int(node) != node:
-                    raise InvalidInputError(f"a via node must be an integer index, got {node!r}")
-                node = int(node)
-                if not 0 <= node <= n_nodes - 1:
-                    raise InvalidInputError(f"via node {node} is outside [0, {n_nodes - 1}]")
+                (node,) = check_via_nodes([node], n_nodes)
                 pairs.append((node, _point(point, n_dims, f"via point at node {node}"), f"via node {node}"))
         chosen: dict[int, tuple[np.ndarray, str]] = {}
         for node, point, label in pairs:

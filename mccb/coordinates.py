@@ -44,6 +44,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from mccb.exceptions import InvalidInputError
+from mccb.validation import is_integer
 
 __all__ = [
     "Coordinate",
@@ -141,7 +142,7 @@ def _identity(n_nodes: int) -> sp.csr_matrix:
 
 
 def _check_nodes(n_nodes: int, minimum: int, name: str = "operator") -> None:
-    if int(n_nodes) != n_nodes or n_nodes < minimum:
+    if not is_integer(n_nodes) or n_nodes < minimum:
         raise InvalidInputError(f"the {name} coordinate needs at least {minimum} nodes, got {n_nodes}")
 
 

@@ -39,6 +39,7 @@ import numpy as np
 from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
 
+from mccb.validation import check_positive_int
 from mccb.exceptions import InvalidInputError, NotFittedError
 
 __all__ = ["GaussianMixtureRegression", "GMRPrediction"]
@@ -102,9 +103,7 @@ class GaussianMixtureRegression:
         Y = np.asarray(Y, dtype=float)
         if Y.ndim != 2 or Y.shape[0] != t.shape[0]:
             raise InvalidInputError(f"GMR needs t of shape (M,) and Y of shape (M, n); got {t.shape} and {Y.shape}")
-        K = int(self.n_components)
-        if K < 1:
-            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components}")
+        K = check_positive_int(self.n_components, "n_components")
         if self.init not in ("time", "kmeans"):
             raise InvalidInputError(f"init must be 'time' or 'kmeans', got {self.init!r}")
         n_bins_with_data = len(np.unique(t))

@@ -20,6 +20,7 @@ from os import PathLike
 from typing import Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
 from mccb.constraints import Bounds, PointConstraints, ViaPoints
@@ -28,11 +29,14 @@ from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
 from mccb.solvers import ConvexSolver, EqualitySolver
+from mccb.validation import check_positive_float, check_positive_int, check_via_nodes
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
-#: The paper's five approaches (Sec. IV). "auto" is MCCB, w = alpha / beta.
-PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "auto")
+#: The paper's five approaches (Sec. IV). "mccb" is MCCB, w = alpha / beta.
+PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "mccb")
+#: Other names accepted for a preset: "auto" is "mccb" (saved models and older code use it).
+PRESET_ALIASES = {"auto": "mccb"}
 
 
 @dataclass(frozen=True)
@@ -116,12 +120,17 @@ def check_demonstrations(D, who: str = "MCCB") -> np.ndarray:
     return arr
 
 
-class MCCB:
+class MCCB(BaseEstimator):
     """Multi-Coordinate Cost Balancing (Ravichandar et al., ICRA 2019).
+
+    A scikit-learn estimator: the arguments are stored as given and checked in
+    :meth:`fit`, so :func:`sklearn.base.clone`, ``get_params`` and
+    ``set_params`` work. It enforces start, goal, via points and bounds
+    (:attr:`enforces`, see :class:`mccb.methods.Reproducer`).
 
     Args:
         n_components: Gaussian components of each coordinate's GMM (paper: 5).
-        weights: ``"auto"`` (MCCB: w = alpha / beta, eqs. 17-21), one of the
+        weights: ``"mccb"`` (alias ``"auto"``; MCCB: w = alpha / beta, eqs. 17-21), one of the
             baselines ``"cartesian"`` (1, 0, 0), ``"tangent"`` (0, 1, 0),
             ``"laplacian"`` (0, 0, 1), ``"uniform"`` (1/3 each, no beta
             scaling, as the paper defines it), or explicit non-negative weights
@@ -141,13 +150,16 @@ class MCCB:
         via_nodes_: Via nodes used during balancing.
         encoding_: The per-coordinate GMR encodings and costs.
         mean_: (T, n) the Cartesian GMR mean.
-        alpha_search_: Details of the alpha search (``weights="auto"`` only).
+        alpha_search_: Details of the alpha search (``weights="mccb"`` only).
     """
+
+    #: Constraints met exactly by :meth:`reproduce` (see :mod:`mccb.methods`).
+    enforces = frozenset({"start", "goal", "via", "bounds"})
 
     def __init__(
         self,
         n_components: int = 5,
-        weights: str | Sequence[float] = "auto",
+        weights: str | Sequence[float] = "mccb",
         reg_covar: float = 1e-6,
         alpha_resolution: int = 20,
         random_state: int | None = 0,
@@ -165,14 +177,9 @@ class MCCB:
         return tuple(DEFAULT_COORDINATES if self.coordinates is None else self.coordinates)
 
     def _check_params(self, n_coords: int) -> None:
-        if isinstance(self.n_components, (bool, np.bool_)) or int(self.n_components) != self.n_components:
-            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components!r}")
-        if self.n_components < 1:
-            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components!r}")
-        if int(self.alpha_resolution) != self.alpha_resolution or self.alpha_resolution < 1:
-            raise InvalidInputError(f"alpha_resolution must be a positive integer, got {self.alpha_resolution!r}")
-        if not (np.isfinite(self.reg_covar) and self.reg_covar > 0):
-            raise InvalidInputError(f"reg_covar must be positive, got {self.reg_covar!r}")
+        check_positive_int(self.n_components, "n_components")
+        check_positive_int(self.alpha_resolution, "alpha_resolution")
+        check_positive_float(self.reg_covar, "reg_covar")
         _preset_weights(self.weights, self._coordinates(), None)
 
     def fit(self, D, via_nodes: Sequence[int] | None = None) -> "MCCB":
@@ -204,7 +211,7 @@ class MCCB:
         self.beta_ = scaling_factors(self.encoding_.costs, D)
         self._init_solvers()
         preset = _preset_weights(self.weights, coords, self.beta_)
-        if preset is None:  # "auto"
+        if preset is None:  # "mccb"
             result = search_alpha(self._equality, self.beta_, D, nodes, int(self.alpha_resolution))
             self.alpha_search_: AlphaSearchResult | None = result
             self.alpha_ = result.alpha
@@ -223,8 +230,8 @@ class MCCB:
     def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
         """A copy of this fitted model with other weights, sharing its encoding.
 
-        ``"auto"`` re-runs the alpha search only if this model was not fitted
-        with it. Handy for comparing the paper's five approaches on one fit.
+        ``"mccb"`` (or ``"auto"``) is available only if this model was fitted
+        with it (the alpha search needs the demonstrations). Handy for comparing the paper's five approaches on one fit.
         """
         self._check_fitted()
         other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
@@ -240,7 +247,8 @@ class MCCB:
         elif self.alpha_search_ is not None:
             other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
         else:
-            raise InvalidInputError("with_weights('auto') needs the demonstrations: call fit(D, weights='auto')")
+            raise InvalidInputError(f"with_weights({weights!r}) needs the demonstrations: "
+                                    "fit MCCB(weights='mccb') on them")
         return other
 
     # ------------------------------------------------------------- reproducing
@@ -306,19 +314,58 @@ class MCCB:
         return np.array([c.value(X) for c in self.encoding_.costs])
 
     # ------------------------------------------------------------- persistence
-    def save(self, path: str | PathLike) -> None:
-        """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""
-        from mccb.persistence import save_model
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fitted model as a plain dict of arrays (see :mod:`mccb.persistence` for the keys).
+
+        Custom coordinates are saved by their operator at this model's T (CSR
+        data, indices, indptr, shape); :meth:`from_arrays` restores them as
+        fixed-size coordinates.
+        """
+        from mccb.persistence import model_to_arrays
 
         self._check_fitted()
-        save_model(self, path)
+        return model_to_arrays(self.get_params(deep=False), self._fitted_state())
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], source: str = "arrays") -> "MCCB":
+        """Rebuild a model from :meth:`to_arrays`; every field is validated.
+
+        Raises:
+            ModelFileError: a field is missing, of the wrong shape, not finite,
+                a covariance not positive definite or a via node out of range
+                (the message names the field and ``source``).
+        """
+        from mccb.persistence import arrays_to_model
+
+        params, state = arrays_to_model(arrays, source)
+        model = cls(**params)
+        model._set_fitted_state(state)
+        return model
+
+    def _fitted_state(self) -> dict:
+        return {"costs": self.encoding_.costs, "gmms": self.encoding_.gmms, "weights_": self.weights_, "alpha_": self.alpha_, "beta_": self.beta_,
+                "via_nodes_": self.via_nodes_, "n_nodes_": self.n_nodes_, "n_dims_": self.n_dims_}
+
+    def _set_fitted_state(self, state: dict) -> None:
+        self.encoding_ = Encoding(costs=tuple(state["costs"]), gmms=tuple(state["gmms"]))
+        self.n_nodes_, self.n_dims_ = state["n_nodes_"], state["n_dims_"]
+        self.weights_, self.alpha_, self.beta_ = state["weights_"], state["alpha_"], state["beta_"]
+        self.via_nodes_ = state["via_nodes_"]
+        self.alpha_search_ = None
+        self._init_solvers()
+
+    def save(self, path: str | PathLike) -> None:
+        """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""
+        from mccb.persistence import save_arrays
+
+        save_arrays(self.to_arrays(), path)
 
     @classmethod
     def load(cls, path: str | PathLike) -> "MCCB":
-        """Load a model saved by :meth:`save`."""
-        from mccb.persistence import load_model
+        """Load a model saved by :meth:`save`, validating every field (:meth:`from_arrays`)."""
+        from mccb.persistence import load_arrays
 
-        return load_model(path)
+        return cls.from_arrays(load_arrays(path), str(path))
 
     def __repr__(self) -> str:
         w = self.weights if isinstance(self.weights, str) else list(np.asarray(self.weights, dtype=float))
@@ -326,13 +373,7 @@ class MCCB:
 
 
 def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
-    nodes = {0, T - 1}
-    for v in [] if via_nodes is None else via_nodes:
-        if isinstance(v, (bool, np.bool_)) or int(v) != v:
-            raise InvalidInputError(f"via nodes must be integer indices, got {v!r}")
-        if not 0 <= int(v) <= T - 1:
-            raise InvalidInputError(f"via node {v} is outside [0, {T - 1}]")
-        nodes.add(int(v))
+    nodes = {0, T - 1, *check_via_nodes(via_nodes, T)}
     return np.array(sorted(nodes), dtype=int)
 
 
@@ -341,7 +382,7 @@ def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | No
     names = [c.name for c in coords]
     C = len(coords)
     if isinstance(weights, str):
-        if weights == "auto":
+        if PRESET_ALIASES.get(weights, weights) == "mccb":
             return None
         if weights == "uniform":
             return np.full(C, 1.0 / C)

@@ -1,5 +1,10 @@
 """Save and load fitted :class:`~mccb.model.MCCB` models as one ``.npz`` file.
 
+The model turns itself into a plain dict of arrays (:meth:`MCCB.to_arrays`)
+and back (:meth:`MCCB.from_arrays`); this module defines the keys, validates
+every field on the way in and does the file I/O. It never touches the model's
+private attributes (and does not import :mod:`mccb.model`).
+
 The file holds plain arrays only (it is read with ``allow_pickle=False``):
 
 =====================  ==========================================================
@@ -16,10 +21,23 @@ key                    content
 ``<name>/mean``        GMR means of coordinate ``name``, (R, n)
 ``<name>/covariance``  GMR covariances, (R, n, n)
 ``<name>/gmm_*``       the GMM (priors, means, covariances, scale)
+``<name>/operator_*``  a custom coordinate's (R, T) operator in CSR form
+                       (``data``, ``indices``, ``indptr``, ``shape``)
 =====================  ==========================================================
 
 Reproductions of a loaded model are bit-identical to the saved model's, since
 the GMR means and covariances are stored, not re-derived.
+
+>>> import numpy as np, mccb
+>>> t = np.linspace(0, 1, 30)
+>>> D = np.stack([np.c_[t, np.sin(np.pi * t) * (1 + 0.1 * j)] for j in range(3)])
+>>> model = mccb.MCCB(n_components=3, weights="cartesian").fit(D)
+>>> arrays = model.to_arrays()
+>>> arrays["cartesian/covariance"][4] = np.nan
+>>> mccb.MCCB.from_arrays(arrays)
+Traceback (most recent call last):
+...
+mccb.exceptions.ModelFileError: arrays: field 'cartesian/covariance' holds NaN or inf
 """
 
 from __future__ import annotations
@@ -27,120 +45,246 @@ from __future__ import annotations
 import zipfile
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
-from mccb.coordinates import DEFAULT_COORDINATES
-from mccb.exceptions import ModelFileError
+from mccb.coordinates import DEFAULT_COORDINATES, LinearCoordinate
+from mccb.exceptions import InvalidInputError, ModelFileError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
+from mccb.validation import check_via_nodes, is_integer
 
-__all__ = ["save_model", "load_model", "FORMAT_VERSION"]
+__all__ = ["model_to_arrays", "arrays_to_model", "save_arrays", "load_arrays", "FixedOperator", "FORMAT_VERSION"]
 
 FORMAT = "mccb-model"
 FORMAT_VERSION = 1
 _BUILTIN = {c.name: c for c in DEFAULT_COORDINATES}
 
 
-def save_model(model, path: str | PathLike) -> None:
-    """Write ``model`` to ``path`` (``.npz`` is appended by NumPy if missing)."""
-    names = model.encoding_.names
-    unknown = [n for n in names if n not in _BUILTIN]
-    if unknown:
-        raise ModelFileError(f"only the built-in coordinates can be saved; {unknown} are custom")
-    explicit = not isinstance(model.weights, str)
+class FixedOperator:
+    """The operator builder of a coordinate loaded from a file: defined for its saved T only."""
+
+    def __init__(self, matrix: sp.csr_matrix) -> None:
+        self.matrix = sp.csr_matrix(matrix)
+
+    def __call__(self, n_nodes: int) -> sp.csr_matrix:
+        if n_nodes != self.matrix.shape[1]:
+            raise InvalidInputError(
+                f"this coordinate was loaded from a model file and is defined for {self.matrix.shape[1]} nodes only, "
+                f"not {n_nodes}")
+        return self.matrix
+
+
+def model_to_arrays(params: dict[str, Any], state: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The arrays of a model from its ``get_params()`` and fitted state (see :meth:`MCCB.to_arrays`)."""
+    costs, gmms = state["costs"], state["gmms"]
+    names = [c.name for c in costs]
+    if len(set(names)) != len(names):
+        raise ModelFileError(f"coordinate names must be unique to be saved, got {names}")
+    weights = params["weights"]
+    explicit = not isinstance(weights, str)
+    seed = params["random_state"]
     arrays: dict[str, np.ndarray] = {
         "format": np.array(FORMAT),
         "format_version": np.array(FORMAT_VERSION),
         "coordinates": np.array(names),
-        "hyper": np.array([
-            model.n_components, model.reg_covar, model.alpha_resolution,
-            -1 if model.random_state is None else model.random_state,
-        ], dtype=float),
-        "weights_spec": np.array("explicit" if explicit else model.weights),
-        "weights_explicit": np.asarray(model.weights, dtype=float) if explicit else np.full(len(names), np.nan),
-        "weights_": np.asarray(model.weights_, dtype=float),
-        "alpha_": np.asarray(model.alpha_, dtype=float),
-        "beta_": np.asarray(model.beta_, dtype=float),
-        "via_nodes_": np.asarray(model.via_nodes_, dtype=int),
-        "shape": np.array([model.n_nodes_, model.n_dims_]),
+        "hyper": np.array([params["n_components"], params["reg_covar"], params["alpha_resolution"],
+                           -1 if seed is None else seed], dtype=float),
+        "weights_spec": np.array("explicit" if explicit else weights),
+        "weights_explicit": np.asarray(weights, dtype=float) if explicit else np.full(len(names), np.nan),
+        "weights_": np.asarray(state["weights_"], dtype=float),
+        "alpha_": np.asarray(state["alpha_"], dtype=float),
+        "beta_": np.asarray(state["beta_"], dtype=float),
+        "via_nodes_": np.asarray(state["via_nodes_"], dtype=int),
+        "shape": np.array([state["n_nodes_"], state["n_dims_"]]),
     }
-    for cost, gmm in zip(model.encoding_.costs, model.encoding_.gmms):
+    for cost, gmm in zip(costs, gmms):
         arrays[f"{cost.name}/mean"] = cost.mean
         arrays[f"{cost.name}/covariance"] = cost.covariance
+        if cost.name not in _BUILTIN:
+            A = sp.csr_matrix(cost.operator)
+            arrays[f"{cost.name}/operator_data"] = A.data.astype(float)
+            arrays[f"{cost.name}/operator_indices"] = A.indices.astype(np.int64)
+            arrays[f"{cost.name}/operator_indptr"] = A.indptr.astype(np.int64)
+            arrays[f"{cost.name}/operator_shape"] = np.array(A.shape, dtype=np.int64)
         if gmm is not None:
             arrays[f"{cost.name}/gmm_priors"] = gmm.priors_
             arrays[f"{cost.name}/gmm_means"] = gmm.means_
             arrays[f"{cost.name}/gmm_covariances"] = gmm.covariances_
             arrays[f"{cost.name}/gmm_scale"] = gmm.scale_
-    with open(path, "wb") as fh:  # exactly the path the user gave
+    return arrays
+
+
+class _Reader:
+    """Typed, validated access to the fields of one model's arrays; errors name the field."""
+
+    def __init__(self, arrays: dict[str, np.ndarray], source: str) -> None:
+        self.arrays, self.source = arrays, source
+
+    def fail(self, key: str, problem: str) -> ModelFileError:
+        return ModelFileError(f"{self.source}: field {key!r} {problem}")
+
+    def get(self, key: str) -> np.ndarray:
+        if key not in self.arrays:
+            raise ModelFileError(f"{self.source}: field {key!r} is missing (an incomplete mccb model file)")
+        return np.asarray(self.arrays[key])
+
+    def floats(self, key: str, shape: tuple[int, ...] | None = None, finite: bool = True) -> np.ndarray:
+        a = self.get(key)
+        if a.dtype.kind not in "fiu":
+            raise self.fail(key, f"must hold numbers, got dtype {a.dtype}")
+        if shape is not None and a.shape != shape:
+            raise self.fail(key, f"has shape {a.shape}, expected {shape}")
+        a = a.astype(float)
+        if finite and not np.all(np.isfinite(a)):
+            raise self.fail(key, "holds NaN or inf")
+        return a
+
+    def pd(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
+        a = self.floats(key, shape)
+        if not np.allclose(a, np.swapaxes(a, -1, -2), rtol=1e-10, atol=0.0):
+            raise self.fail(key, "holds a covariance that is not symmetric")
+        try:
+            np.linalg.cholesky(a)
+        except np.linalg.LinAlgError:
+            raise self.fail(key, "holds a covariance that is not positive definite") from None
+        return a
+
+
+def arrays_to_model(arrays: dict[str, np.ndarray], source: str = "arrays") -> tuple[dict[str, Any], dict[str, Any]]:
+    """Validate a model's arrays; returns its ``__init__`` parameters and fitted state.
+
+    Raises:
+        ModelFileError: written by something else or a newer format, a field
+            missing, of the wrong shape or type, not finite, a covariance not
+            positive definite, or a via node outside the model's nodes.
+    """
+    r = _Reader(arrays, source)
+    if "format" not in arrays or str(arrays["format"]) != FORMAT:
+        raise ModelFileError(f"{source} is not an mccb model (no 'format' = {FORMAT!r} entry)")
+    version = arrays.get("format_version", -1)
+    if np.ndim(version) != 0 or not is_integer(version.item() if hasattr(version, "item") else version) \
+            or int(version) != FORMAT_VERSION:
+        raise ModelFileError(f"{source} has model format version {version}; this mccb reads version {FORMAT_VERSION}")
+    coord_names = r.get("coordinates")
+    if coord_names.ndim != 1 or coord_names.dtype.kind != "U" or len(coord_names) == 0:
+        raise r.fail("coordinates", "must be a list of coordinate names")
+    names = [str(x) for x in coord_names]
+    if len(set(names)) != len(names):
+        raise r.fail("coordinates", f"repeats a name: {names}")
+    C = len(names)
+    shape = r.floats("shape", (2,))
+    if not all(is_integer(v) for v in shape) or shape[0] < 2 or shape[1] < 1:
+        raise r.fail("shape", f"must be two integers T >= 2 and n >= 1, got {shape.tolist()}")
+    T, n = int(shape[0]), int(shape[1])
+    n_components, reg_covar, alpha_resolution, seed = r.floats("hyper", (4,))
+    if not is_integer(n_components) or n_components < 1:
+        raise r.fail("hyper", f"has n_components = {n_components}, not a positive integer")
+    if not is_integer(alpha_resolution) or alpha_resolution < 1:
+        raise r.fail("hyper", f"has alpha_resolution = {alpha_resolution}, not a positive integer")
+    if reg_covar <= 0:
+        raise r.fail("hyper", f"has reg_covar = {reg_covar}, not positive")
+    if not is_integer(seed) or seed < -1:
+        raise r.fail("hyper", f"has random_state = {seed}, not an integer >= 0 (or -1 for None)")
+    spec = str(r.get("weights_spec"))
+    weights: Any = spec
+    if spec == "explicit":
+        weights = r.floats("weights_explicit", (C,))
+        if np.any(weights < 0) or not np.any(weights > 0):
+            raise r.fail("weights_explicit", f"must be non-negative and not all zero, got {weights.tolist()}")
+    w = r.floats("weights_", (C,))
+    if np.any(w < 0) or not np.any(w > 0):
+        raise r.fail("weights_", f"must be non-negative and not all zero, got {w.tolist()}")
+    alpha = r.floats("alpha_", (C,))
+    beta = r.floats("beta_", (C,))
+    if np.any(beta <= 0):
+        raise r.fail("beta_", f"must be positive, got {beta.tolist()}")
+    via = r.get("via_nodes_")
+    if via.ndim != 1 or (via.size and via.dtype.kind not in "iu"):
+        raise r.fail("via_nodes_", f"must be a list of integer nodes, got {via.tolist()}")
+    try:
+        check_via_nodes(via.tolist(), T)
+    except InvalidInputError as exc:
+        raise r.fail("via_nodes_", f"is out of range: {exc}") from None
+
+    costs, gmms, coordinates = [], [], []
+    K = int(n_components)
+    for name in names:
+        if name in _BUILTIN:
+            coord = _BUILTIN[name]
+            try:
+                A = coord.operator(T)
+            except InvalidInputError as exc:
+                raise r.fail("shape", f"does not suit coordinate {name!r}: {exc}") from None
+        else:
+            A = _operator(r, name, T)
+            coord = LinearCoordinate(name, FixedOperator(A), min_nodes=T)
+        coordinates.append(coord)
+        R = A.shape[0]
+        mean = r.floats(f"{name}/mean", (R, n))
+        cov = r.pd(f"{name}/covariance", (R, n, n))
+        costs.append(CoordinateCost(name, A, mean, cov))
+        gmm = None
+        if f"{name}/gmm_priors" in arrays:
+            gmm = GaussianMixtureRegression(K, float(reg_covar))
+            gmm.priors_ = r.floats(f"{name}/gmm_priors", (K,))
+            gmm.means_ = r.floats(f"{name}/gmm_means", (K, 1 + n))
+            gmm.covariances_ = r.pd(f"{name}/gmm_covariances", (K, 1 + n, 1 + n))
+            gmm.scale_ = r.floats(f"{name}/gmm_scale", (n,))
+        gmms.append(gmm)
+
+    default = names == [c.name for c in DEFAULT_COORDINATES]
+    params = {
+        "n_components": K,
+        "weights": weights,
+        "reg_covar": float(reg_covar),
+        "alpha_resolution": int(alpha_resolution),
+        "random_state": None if seed < 0 else int(seed),
+        "coordinates": None if default else coordinates,
+    }
+    state = {"costs": tuple(costs), "gmms": tuple(gmms), "weights_": w, "alpha_": alpha, "beta_": beta,
+             "via_nodes_": via.astype(int), "n_nodes_": T, "n_dims_": n}
+    return params, state
+
+
+def _operator(r: _Reader, name: str, T: int) -> sp.csr_matrix:
+    key = f"{name}/operator_shape"
+    if key not in r.arrays:
+        raise ModelFileError(f"{r.source}: coordinate {name!r} is neither built in nor saved with its operator "
+                             f"(field {key!r} is missing)")
+    shape = r.floats(key, (2,))
+    if not all(is_integer(v) and v >= 1 for v in shape) or int(shape[1]) != T:
+        raise r.fail(key, f"must be (R, {T}), got {shape.tolist()}")
+    indptr = r.get(f"{name}/operator_indptr")
+    indices = r.get(f"{name}/operator_indices")
+    data = r.floats(f"{name}/operator_data")
+    try:
+        return sp.csr_matrix((data, indices, indptr), shape=(int(shape[0]), int(shape[1])))
+    except (ValueError, TypeError) as exc:
+        raise r.fail(f"{name}/operator_data", f"is not a valid CSR matrix: {exc}") from None
+
+
+def save_arrays(arrays: dict[str, np.ndarray], path: str | PathLike) -> None:
+    """Write a model's arrays to exactly ``path`` (NumPy appends nothing)."""
+    with open(path, "wb") as fh:
         np.savez(fh, **arrays)
 
 
-def load_model(path: str | PathLike):
-    """Read a model written by :func:`save_model`.
+def load_arrays(path: str | PathLike) -> dict[str, np.ndarray]:
+    """Read the arrays of a model file (no pickles).
 
     Raises:
-        ModelFileError: the file is missing, not an npz archive, truncated,
-            written by something else, of a newer format version, or
-            inconsistent.
+        ModelFileError: the file is missing, a folder, or not a readable npz archive.
     """
-    from mccb.model import MCCB, Encoding
-
     path = Path(path)
+    if path.is_dir():
+        raise ModelFileError(f"{path} is a folder, not a model file")
     if not path.is_file():
         raise ModelFileError(f"no model file at {path}")
     try:
         with np.load(path, allow_pickle=False) as f:
-            data = {k: f[k] for k in f.files}
+            return {k: f[k] for k in f.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
         raise ModelFileError(f"{path} is not a readable mccb model file (.npz): {exc}") from exc
-    if "format" not in data or str(data["format"]) != FORMAT:
-        raise ModelFileError(f"{path} is an .npz file but not an mccb model (no 'format' = {FORMAT!r} entry)")
-    version = int(data.get("format_version", -1))
-    if version != FORMAT_VERSION:
-        raise ModelFileError(f"{path} has model format version {version}; this mccb reads version {FORMAT_VERSION}")
-    try:
-        names = [str(n) for n in data["coordinates"]]
-        n_components, reg_covar, alpha_resolution, seed = data["hyper"]
-        spec = str(data["weights_spec"])
-        weights = data["weights_explicit"] if spec == "explicit" else spec
-        T, n = (int(v) for v in data["shape"])
-        costs, gmms = [], []
-        for name in names:
-            if name not in _BUILTIN:
-                raise ModelFileError(f"{path} uses an unknown coordinate {name!r}")
-            coord = _BUILTIN[name]
-            costs.append(CoordinateCost(name, coord.operator(T), data[f"{name}/mean"], data[f"{name}/covariance"]))
-            gmm = None
-            if f"{name}/gmm_priors" in data:
-                gmm = GaussianMixtureRegression(int(n_components), float(reg_covar))
-                gmm.priors_ = data[f"{name}/gmm_priors"]
-                gmm.means_ = data[f"{name}/gmm_means"]
-                gmm.covariances_ = data[f"{name}/gmm_covariances"]
-                gmm.scale_ = data[f"{name}/gmm_scale"]
-            gmms.append(gmm)
-        model = MCCB(
-            n_components=int(n_components),
-            weights=weights,
-            reg_covar=float(reg_covar),
-            alpha_resolution=int(alpha_resolution),
-            random_state=None if seed < 0 else int(seed),
-            coordinates=None if names == [c.name for c in DEFAULT_COORDINATES] else [_BUILTIN[x] for x in names],
-        )
-        model.encoding_ = Encoding(costs=tuple(costs), gmms=tuple(gmms))
-        model.n_nodes_, model.n_dims_ = T, n
-        model.weights_ = data["weights_"]
-        model.alpha_ = data["alpha_"]
-        model.beta_ = data["beta_"]
-        model.via_nodes_ = data["via_nodes_"]
-        model.alpha_search_ = None
-        for attr in ("weights_", "alpha_", "beta_"):
-            if getattr(model, attr).shape != (len(names),):
-                raise ModelFileError(f"{path}: {attr} has shape {getattr(model, attr).shape}, expected ({len(names)},)")
-        model._init_solvers()
-    except ModelFileError:
-        raise
-    except (KeyError, ValueError, TypeError, IndexError) as exc:
-        raise ModelFileError(f"{path} is an incomplete or inconsistent mccb model file: {exc}") from exc
-    return model

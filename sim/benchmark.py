@@ -17,16 +17,17 @@ of workers.
 
 from __future__ import annotations
 
-import csv
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from mccb.evaluation.protocol import METHODS
+from mccb.methods import METHODS
+from mccb.parallel import run_ordered
+from mccb.tables import write_csv
+from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
 
@@ -59,7 +60,7 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
 def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
     skill, method, source, rail_dir, n_scenes, seed = task
     from sim.api import track
-    from mccb.evaluation.protocol import fit_methods
+    from mccb.methods import fit_methods
     from sim.pipeline import reproduce_in_scene
     from sim.randomize import random_layouts
     from sim.skill_data import load_demonstrations
@@ -91,10 +92,8 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
             raise InvalidInputError(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
     if source not in ("embedded", "rail"):
         raise InvalidInputError(f"source must be 'embedded' or 'rail', got {source!r}")
-    if isinstance(n_scenes, bool) or int(n_scenes) != n_scenes or n_scenes < 1:
-        raise InvalidInputError(f"the number of scenes must be at least 1, got {n_scenes}")
-    if int(workers) != workers or workers < 1:
-        raise InvalidInputError(f"workers must be a positive integer, got {workers}")
+    check_positive_int(n_scenes, "the number of scenes", error=InvalidInputError)
+    check_positive_int(workers, "workers", error=InvalidInputError)
     for s in skills:  # fail fast on a missing RAIL folder, before any process starts
         _demos_path(s, source, rail_dir)
 
@@ -105,31 +104,18 @@ def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = ME
     """Run the benchmark; rows ordered by skill, then method, as given."""
     validate(skills, methods, n_scenes, source, rail_dir, workers)
     tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
-    rows: dict[tuple[str, str], BenchmarkRow] = {}
-    if workers == 1:
-        for t in tasks:
-            rows[t[:2]] = row = _run_task(t)
-            if on_done:
-                on_done(row)
-    else:
-        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
-            for t, row in zip(tasks, pool.map(_run_task, tasks)):
-                rows[t[:2]] = row
-                if on_done:
-                    on_done(row)
-    return [rows[t[:2]] for t in tasks]
+    # The shared pool (mccb.parallel): results in task order, BLAS pinned to one thread per task.
+    return run_ordered(_run_task, tasks, int(workers),
+                       on_done=None if on_done is None else (lambda _i, row: on_done(row)))
 
 
 def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:
     """Write ``benchmark.csv`` and ``benchmark.md`` into ``out``."""
     out = Path(out)
     csv_path, md_path = out / "benchmark.csv", out / "benchmark.md"
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(COLUMNS)
-        for r in rows:
-            w.writerow([getattr(r, c) if not isinstance(getattr(r, c), float) else f"{getattr(r, c):.6g}"
-                        for c in COLUMNS])
+    # 6 significant digits and the csv module's "\r\n" line ends, as this file has always had.
+    write_csv(csv_path, COLUMNS, ([getattr(r, c) for c in COLUMNS] for r in rows),
+              float_format=lambda x: f"{x:.6g}", lineterminator="\r\n")
     md_path.write_text(markdown_table(rows) + (f"\nWall time {wall_time_s:.1f} s.\n" if wall_time_s else ""))
     return csv_path, md_path
 

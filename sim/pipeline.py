@@ -29,10 +29,11 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from mccb.methods import METHODS, N_COMPONENTS, Reproducer, enforces, make_method
 from sim.exceptions import InvalidInputError
 from sim.randomize import PROP_RANGE, START_RANGE, random_layouts
 from sim.skill_data import N_NODES, DemonstrationSet, load_demonstrations
@@ -45,15 +46,19 @@ RUN_SCHEMA = "mccb.sim.run/1"
 TABLE_CLEARANCE = 0.02
 
 
-class Reproducer(Protocol):
-    def reproduce(self, start, goal, via=None, **kwargs) -> np.ndarray: ...
+def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "mccb", random_state: int = 0):
+    """Fit :class:`mccb.MCCB` on the preprocessed demonstrations with the skill's via nodes.
 
+    A preset name is looked up in the method table (:data:`mccb.methods.METHODS`);
+    explicit weights (or the alias ``"auto"``) build the estimator with the table's components.
+    """
+    if isinstance(weights, str) and weights in METHODS and METHODS[weights].preset is not None:
+        model = make_method(weights).set_params(random_state=random_state)
+    else:
+        import mccb
 
-def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "auto", random_state: int = 0):
-    """Fit :class:`mccb.MCCB` on the preprocessed demonstrations with the skill's via nodes."""
-    import mccb
-
-    return mccb.MCCB(n_components=5, weights=weights, random_state=random_state).fit(demos.D, via_nodes=demos.via_nodes)
+        model = mccb.MCCB(n_components=N_COMPONENTS, weights=weights, random_state=random_state)
+    return model.fit(demos.D, via_nodes=demos.via_nodes)
 
 
 def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequence[int],
@@ -63,7 +68,7 @@ def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequen
     Start, goal and via points come from the layout (:meth:`SkillLayout.targets`).
     An MCCB model that would dip below ``table + clearance`` is solved again with
     the lower bound ``z >= table + clearance`` (the cvxpy path); other models
-    (baselines) are returned as they are.
+    (baselines, which do not enforce bounds, see :mod:`mccb.methods`) are returned as they are.
     """
     targets = layout.targets()
     if len(targets["via"]) != len(via_nodes):
@@ -72,7 +77,7 @@ def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequen
     via = {int(n): p for n, p in zip(via_nodes, targets["via"])}
     X = model.reproduce(targets["start"], targets["goal"], via)
     floor = layout.table_z() + clearance
-    if np.min(X[:, 2]) < floor - 1e-9 and hasattr(model, "encoding_"):
+    if np.min(X[:, 2]) < floor - 1e-9 and "bounds" in enforces(model):
         lower = [-np.inf, -np.inf, floor]
         return model.reproduce(targets["start"], targets["goal"], via, lower=lower), True
     return X, False

@@ -22,12 +22,14 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from mccb.evaluation.protocol import METHODS, Score, SkillResult, metric_names, via_nodes_of
-from mccb.evaluation.report import METHOD_LABELS, METRIC_LABELS
+from mccb.evaluation.report import method_label, metric_label
+from mccb.scoring import METRICS
 
 __all__ = ["boxplot_figure", "lasa_figure", "rail_figure", "write_figures", "BOX_METRICS_EXCLUDED"]
 
-#: Not drawn as boxes: the MCCB presets meet the constraints to round-off (see the tables).
-BOX_METRICS_EXCLUDED = ("constraint_error",)
+#: Not drawn as boxes: the constraint metrics (kind "constraint"), which the MCCB
+#: presets meet to round-off (see the tables).
+BOX_METRICS_EXCLUDED = tuple(m for m in METRICS if METRICS[m].kind == "constraint")
 
 _DEMO = dict(color="0.6", lw=0.8)
 _REPRO = dict(color="tab:blue", lw=1.0)
@@ -42,7 +44,7 @@ def _save(fig: Figure, path: Path, dpi: int) -> None:
 
 def boxplot_figure(dataset: str, scores: Sequence[Score], protocol: str, path: Path, dpi: int = 80) -> None:
     """Box plots of one dataset's scores: a panel per metric, a box per method (log scale)."""
-    metrics_ = [m for m in metric_names(dataset) if m not in BOX_METRICS_EXCLUDED]
+    metrics_ = [m for m in metric_names(dataset) if METRICS[m].kind != "constraint"]
     values: dict[tuple[str, str], list[float]] = {}
     for s in scores:
         if s.dataset == dataset:
@@ -57,7 +59,7 @@ def boxplot_figure(dataset: str, scores: Sequence[Score], protocol: str, path: P
                    meanprops=dict(marker="*", markerfacecolor="saddlebrown", markeredgecolor="saddlebrown",
                                   markersize=7),
                    flierprops=dict(marker=".", markersize=3, markerfacecolor="0.4", markeredgecolor="0.4"))
-        ax.set_xticks(range(1, len(methods) + 1), [METHOD_LABELS[m] for m in methods], rotation=45, ha="right",
+        ax.set_xticks(range(1, len(methods) + 1), [method_label(m) for m in methods], rotation=45, ha="right",
                       fontsize=8)
         ax.set_yscale("log")
         finite = np.concatenate([d[np.isfinite(d) & (d > 0)] for d in data] + [np.ones(0)])
@@ -66,7 +68,7 @@ def boxplot_figure(dataset: str, scores: Sequence[Score], protocol: str, path: P
         ax.yaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
         ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
         ax.yaxis.set_minor_formatter(NullFormatter())
-        ax.set_title(METRIC_LABELS[metric], fontsize=10)
+        ax.set_title(metric_label(metric), fontsize=10)
         ax.tick_params(axis="y", labelsize=8)
         ax.grid(axis="y", alpha=0.3, which="major")
     fig.suptitle(f"{dataset} ({_PROTOCOL_NOTE[protocol]}): median red, mean star", fontsize=10)

@@ -26,21 +26,23 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Protocol, Sequence
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mccb import metrics
-from mccb.baselines import DMPBaseline, ProMPBaseline, constraint_error
+from mccb import methods as _methods
 from mccb.datasets import RAIL_SKILLS, lasa_names, load_lasa, load_rail, rail_path
 from mccb.exceptions import InvalidInputError
+from mccb.methods import Reproducer, fit_methods
 from mccb.model import MCCB
 from mccb.preprocessing import preprocess
+from mccb.scoring import METRICS, metrics_for
 
 __all__ = [
     "DATASETS",
     "DATASET_CHOICES",
+    "DATASET_DIMS",
     "PRESET_METHODS",
     "BASELINE_METHODS",
     "METHODS",
@@ -66,40 +68,28 @@ FloatArray = NDArray[np.float64]
 DATASETS: tuple[str, ...] = ("lasa", *RAIL_SKILLS)
 #: What ``mccb evaluate`` accepts.
 DATASET_CHOICES: tuple[str, ...] = (*DATASETS, "all")
-#: The paper's five approaches; "mccb" is the preset "auto" (w = alpha / beta).
-PRESET_METHODS: tuple[str, ...] = ("cartesian", "tangent", "laplacian", "uniform", "mccb")
+#: Every method, in table order: the live table of :mod:`mccb.methods`.
+METHODS = _methods.METHODS
+#: The paper's five approaches (the MCCB weightings; "mccb" is w = alpha / beta).
+PRESET_METHODS: tuple[str, ...] = tuple(m for m in METHODS if METHODS[m].preset is not None)
 #: The baselines past the paper (movement_primitives).
-BASELINE_METHODS: tuple[str, ...] = ("promp", "dmp")
-METHODS: tuple[str, ...] = (*PRESET_METHODS, *BASELINE_METHODS)
+BASELINE_METHODS: tuple[str, ...] = tuple(m for m in METHODS if METHODS[m].preset is None)
 PROTOCOLS: tuple[str, ...] = ("train", "loo")
 
-N_NODES = 100
-N_COMPONENTS = 5
+N_NODES = _methods.N_NODES
+N_COMPONENTS = _methods.N_COMPONENTS
 #: Via nodes (0-based) of the picking skill: the two picking points.
 PICKING_VIA_NODES: tuple[int, ...] = (31, 64)
-
-#: Method name -> weights preset of :class:`mccb.MCCB`.
-_PRESET_WEIGHTS: dict[str, str] = {
-    "cartesian": "cartesian",
-    "tangent": "tangent",
-    "laplacian": "laplacian",
-    "uniform": "uniform",
-    "mccb": "auto",
-}
+#: Dimension of each dataset's trajectories (which metrics apply, see :func:`mccb.scoring.metrics_for`).
+DATASET_DIMS: dict[str, int] = {"lasa": 2, **{s: 3 for s in RAIL_SKILLS}}
 
 
 def metric_names(dataset: str) -> tuple[str, ...]:
-    """Metrics reported for a dataset: SSE, DTWD, FD (+ SEA in 2-D) and the constraint error."""
-    paper = ("sse", "dtwd", "fd", "sea") if dataset == "lasa" else ("sse", "dtwd", "fd")
-    return (*paper, "constraint_error")
+    """Metrics reported for a dataset: every registered metric that applies to its dimension.
 
-
-_METRIC_FUNCTIONS: dict[str, Callable[[FloatArray, FloatArray], float]] = {
-    "sse": metrics.sse,
-    "dtwd": metrics.dtwd,
-    "fd": metrics.frechet,
-    "sea": metrics.sea,
-}
+    Built in: SSE, DTWD, FD (+ SEA in 2-D) and the constraint error.
+    """
+    return tuple(m.name for m in metrics_for(DATASET_DIMS[dataset]))
 
 
 def via_nodes_of(dataset: str) -> tuple[int, ...]:
@@ -131,7 +121,7 @@ class SkillTask:
     dataset: str
     skill: str
     protocol: str = "train"
-    methods: tuple[str, ...] = METHODS
+    methods: tuple[str, ...] = tuple(METHODS)
     rail_dir: str | None = None
 
 
@@ -193,10 +183,6 @@ class SkillResult:
     seconds: float = field(default=0.0, compare=False)
 
 
-class _Reproducer(Protocol):
-    def reproduce(self, start: FloatArray, goal: FloatArray, via: Mapping[int, FloatArray] | None) -> FloatArray: ...
-
-
 def load_demonstrations(dataset: str, skill: str, rail_dir: str | None = None) -> FloatArray:
     """Load and preprocess one skill's demonstrations: (N, 100, n).
 
@@ -221,35 +207,6 @@ def constraints_of(
     return demo[0].copy(), demo[-1].copy(), {int(k): demo[k].copy() for k in via_nodes}
 
 
-def fit_methods(
-    D: FloatArray, methods: Sequence[str], via_nodes: Sequence[int]
-) -> tuple[dict[str, _Reproducer], MCCB | None, MCCB | None]:
-    """Fit every method on the training demonstrations D.
-
-    The MCCB presets share one encoding: one fit (with the alpha search only
-    when "mccb" is wanted), the others through :meth:`MCCB.with_weights`.
-    Returns the fitted methods, the "auto" model (None without "mccb") and
-    the model that holds the shared encoding (None without any preset).
-    """
-    fitted: dict[str, _Reproducer] = {}
-    auto: MCCB | None = None
-    base: MCCB | None = None
-    presets = [m for m in methods if m in _PRESET_WEIGHTS]
-    if presets:
-        first = "auto" if "mccb" in presets else _PRESET_WEIGHTS[presets[0]]
-        base = MCCB(n_components=N_COMPONENTS, weights=first, random_state=0).fit(D, via_nodes=list(via_nodes))
-        if "mccb" in presets:
-            auto = base
-        for m in presets:
-            weights = _PRESET_WEIGHTS[m]
-            fitted[m] = base if weights == first else base.with_weights(weights)
-    if "promp" in methods:
-        fitted["promp"] = ProMPBaseline().fit(D)
-    if "dmp" in methods:
-        fitted["dmp"] = DMPBaseline().fit(D)
-    return fitted, auto, base
-
-
 def _weight_record(task: SkillTask, model: MCCB, held_out: int | None) -> WeightRecord:
     return WeightRecord(
         dataset=task.dataset,
@@ -267,9 +224,7 @@ def _check_task(task: SkillTask) -> None:
         raise InvalidInputError(f"unknown dataset {task.dataset!r}; choose from {', '.join(DATASET_CHOICES)}")
     if task.protocol not in PROTOCOLS:
         raise InvalidInputError(f"unknown protocol {task.protocol!r}; choose from {', '.join(PROTOCOLS)}")
-    unknown = [m for m in task.methods if m not in METHODS]
-    if unknown or not task.methods:
-        raise InvalidInputError(f"unknown method(s) {unknown}; choose from {', '.join(METHODS)}")
+    _methods.check_methods(task.methods)
 
 
 def run_skill(task: SkillTask) -> SkillResult:
@@ -284,11 +239,13 @@ def run_skill(task: SkillTask) -> SkillResult:
     """
     t0 = time.perf_counter()
     _check_task(task)
-    methods = tuple(m for m in METHODS if m in task.methods)  # canonical order
+    methods = _methods.check_methods(task.methods)  # table order
     D = load_demonstrations(task.dataset, task.skill, task.rail_dir)
     N = D.shape[0]
     via_nodes = via_nodes_of(task.dataset)
     names = metric_names(task.dataset)
+    if D.shape[2] != DATASET_DIMS[task.dataset]:  # pragma: no cover - the datasets are fixed
+        raise InvalidInputError(f"{task.dataset} trajectories are {D.shape[2]}-D, expected {DATASET_DIMS[task.dataset]}")
 
     reproductions = {m: np.empty_like(D) for m in methods}
     weights: list[WeightRecord] = []
@@ -317,11 +274,8 @@ def run_skill(task: SkillTask) -> SkillResult:
         for m in methods:
             X = reproductions[m][j]
             for metric in names:
-                if metric == "constraint_error":
-                    value = constraint_error(X, start, goal, via)
-                else:
-                    value = _METRIC_FUNCTIONS[metric](X, D[j])
-                scores.append(Score(task.dataset, task.skill, j, m, metric, float(value)))
+                value = METRICS[metric].score(X, D[j], start, goal, via)
+                scores.append(Score(task.dataset, task.skill, j, m, metric, value))
 
     # The GMR mean of all N demonstrations, for the figures. The encoding is
     # the same for every weights preset, so a fixed preset skips the alpha search.

@@ -17,7 +17,6 @@ files mean bit-identical numbers.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -25,6 +24,8 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from mccb.evaluation.protocol import DATASETS, METHODS, Score, SkillResult, WeightRecord, metric_names
+from mccb.scoring import METRICS
+from mccb.tables import write_csv
 
 __all__ = [
     "SummaryRow",
@@ -42,8 +43,8 @@ __all__ = [
     "TABLES_END",
     "dataset_counts",
     "weights_columns",
-    "METRIC_LABELS",
-    "METHOD_LABELS",
+    "metric_label",
+    "method_label",
 ]
 
 #: Comments around the tables in ``summary.md`` (invisible when rendered), for tools that copy them.
@@ -53,22 +54,18 @@ TABLES_END = "<!-- tables:end -->"
 PER_DEMO_COLUMNS: tuple[str, ...] = ("dataset", "skill", "demo", "method", "metric", "value")
 SUMMARY_COLUMNS: tuple[str, ...] = ("dataset", "method", "metric", "mean", "median", "std", "n")
 
-METRIC_LABELS: dict[str, str] = {
-    "sse": "SSE",
-    "dtwd": "DTWD",
-    "fd": "FD",
-    "sea": "SEA",
-    "constraint_error": "constraint error",
-}
-METHOD_LABELS: dict[str, str] = {
-    "cartesian": "Cartesian",
-    "tangent": "Tangent",
-    "laplacian": "Laplacian",
-    "uniform": "Uniform",
-    "mccb": "MCCB",
-    "promp": "ProMP",
-    "dmp": "DMP",
-}
+
+
+def metric_label(name: str) -> str:
+    """A metric's column heading (from :data:`mccb.scoring.METRICS`)."""
+    return METRICS[name].label
+
+
+def method_label(name: str) -> str:
+    """A method's row label (from :data:`mccb.methods.METHODS`)."""
+    return METHODS[name].label
+
+
 PROTOCOL_LABELS: dict[str, str] = {
     "train": "training protocol: fit on all demonstrations, reproduce each one",
     "loo": "leave-one-out: fit on the other demonstrations, reproduce the held-out one",
@@ -123,11 +120,7 @@ def summarize(scores: Sequence[Score]) -> list[SummaryRow]:
 
 
 def _write(path: Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(header)
-        for row in rows:
-            writer.writerow([repr(x) if isinstance(x, float) else x for x in row])
+    write_csv(path, header, rows)
 
 
 def _protocol_prefix(protocol: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -195,14 +188,14 @@ def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: di
         metrics_ = [k for k in metric_names(dataset) if any((dataset, m, k) in by_key for m in methods)]
         best = {}
         for k in metrics_:
-            if k == "constraint_error":
+            if not METRICS[k].ranked:
                 continue
             means = {m: by_key[(dataset, m, k)].mean for m in methods if (dataset, m, k) in by_key}
             best[k] = min(means, key=lambda m: means[m])
         title = f"{heading} {dataset}"
         if counts and dataset in counts:
             title += f" ({counts[dataset]})"
-        out += [title, "", "| method | " + " | ".join(METRIC_LABELS[k] for k in metrics_) + " |",
+        out += [title, "", "| method | " + " | ".join(metric_label(k) for k in metrics_) + " |",
                 "|---|" + "---:|" * len(metrics_)]
         for m in methods:
             cells = []
@@ -210,12 +203,12 @@ def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: di
                 r = by_key.get((dataset, m, k))
                 if r is None:
                     cell = ""
-                elif k == "constraint_error":
+                elif METRICS[k].summary == "mean":
                     cell = f"{r.mean:.2g}"
                 else:
                     cell = f"{_fmt(r.mean)} ± {_fmt(r.std)}, med {_fmt(r.median)}"
                 cells.append(f"**{cell}**" if best.get(k) == m else cell)
-            out.append(f"| {METHOD_LABELS[m]} | " + " | ".join(cells) + " |")
+            out.append(f"| {method_label(m)} | " + " | ".join(cells) + " |")
         out.append("")
     return "\n".join(out)
 

@@ -2,33 +2,26 @@
 
 Every :class:`~mccb.evaluation.protocol.SkillTask` is independent and
 :func:`~mccb.evaluation.protocol.run_skill` is a pure function of it, so the
-tasks go to a :class:`concurrent.futures.ProcessPoolExecutor` and the results
-come back in task order, whatever the order in which they finish. Each task
-runs with BLAS limited to one thread (in the workers and in-process alike),
-so that one worker and two give bit-identical numbers and two workers do not
-oversubscribe two cores.
+tasks go to :func:`mccb.parallel.run_ordered` (the same pool as the sim
+benchmark's): results in task order, BLAS limited to one thread per task, so
+one worker and two give bit-identical numbers.
 """
 
 from __future__ import annotations
 
 import os
 import sys
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from typing import Iterable, Sequence
+from typing import Sequence
 
-from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from mccb.datasets import lasa_names
 from mccb.evaluation.protocol import DATASETS, METHODS, SkillResult, SkillTask, run_skill, skills_of
 from mccb.exceptions import InvalidInputError
+from mccb.parallel import default_workers, run_ordered
+from mccb.validation import check_positive_int
 
 __all__ = ["default_workers", "build_tasks", "run_tasks"]
-
-
-def default_workers() -> int:
-    """Two workers, or fewer if the machine has fewer cores."""
-    return max(1, min(2, os.cpu_count() or 1))
 
 
 def build_tasks(
@@ -70,14 +63,10 @@ def build_tasks(
     return tasks
 
 
-def _run_one(task: SkillTask) -> SkillResult:
-    """Run one task with single-threaded BLAS (the same in every process)."""
-    with threadpool_limits(limits=1):
-        return run_skill(task)
-
-
 def run_tasks(tasks: Sequence[SkillTask], workers: int | None = None, progress: bool = True) -> list[SkillResult]:
     """Run the tasks, in ``workers`` processes (1: in this process); results in task order.
+
+    The pool is :func:`mccb.parallel.run_ordered` (BLAS pinned to one thread per task).
 
     Args:
         tasks: From :func:`build_tasks`.
@@ -88,39 +77,15 @@ def run_tasks(tasks: Sequence[SkillTask], workers: int | None = None, progress: 
         InvalidInputError: from any task (the first one to fail); the other
             tasks are cancelled.
     """
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise InvalidInputError(f"workers must be at least 1, got {workers}")
+    workers = default_workers() if workers is None else check_positive_int(workers, "workers")
     bar = tqdm(total=len(tasks), desc="mccb evaluate", unit="skill", file=sys.stderr, disable=not progress,
                dynamic_ncols=True)
+
+    def done(i: int, _: SkillResult) -> None:
+        bar.set_postfix_str(f"{tasks[i].dataset}/{tasks[i].skill}", refresh=False)
+        bar.update()
+
     try:
-        if workers == 1 or len(tasks) <= 1:
-            results = []
-            for task in tasks:
-                bar.set_postfix_str(f"{task.dataset}/{task.skill}", refresh=False)
-                results.append(_run_one(task))
-                bar.update()
-            return results
-        return _run_parallel(tasks, min(workers, len(tasks)), bar)
+        return run_ordered(run_skill, tasks, workers, on_done=done)
     finally:
         bar.close()
-
-
-def _run_parallel(tasks: Sequence[SkillTask], workers: int, bar: tqdm) -> list[SkillResult]:
-    results: list[SkillResult | None] = [None] * len(tasks)
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures: dict[Future[SkillResult], int] = {pool.submit(_run_one, t): i for i, t in enumerate(tasks)}
-        pending: Iterable[Future[SkillResult]] = set(futures)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                exc = fut.exception()
-                if exc is not None:
-                    for other in pending:
-                        other.cancel()
-                    raise exc
-                i = futures[fut]
-                results[i] = fut.result()
-                bar.set_postfix_str(f"{tasks[i].dataset}/{tasks[i].skill}", refresh=False)
-                bar.update()
-    return [r for r in results if r is not None]
