@@ -4,11 +4,16 @@ Learn a point-to-point skill from a few demonstrations and reproduce it under
 new start, goal and via points, keeping its shape in Cartesian, tangent and
 Laplacian coordinates at once.
 
->>> import mccb
->>> raw = mccb.datasets.load_rail(mccb.datasets.rail_path("picking"))   # doctest: +SKIP
->>> D = mccb.preprocess(raw, n_nodes=100)                                # doctest: +SKIP
->>> model = mccb.MCCB(weights="auto").fit(D, via_nodes=[31, 64])         # doctest: +SKIP
->>> X = model.reproduce(D[0, 0], D[0, -1], via={31: D[0, 31], 64: D[0, 64]})  # doctest: +SKIP
+>>> import numpy as np, mccb
+>>> raw = mccb.datasets.load_lasa("Sshape")       # 7 demonstrations of the embedded LASA set
+>>> D = mccb.preprocess(raw, n_nodes=100)
+>>> model = mccb.MCCB(weights="mccb").fit(D, via_nodes=[50])
+>>> X = model.reproduce(D[0, 0], D[0, -1], via={50: D[0, 50] + 5.0})
+>>> X.shape, bool(np.allclose(X[50], D[0, 50] + 5.0))
+((100, 2), True)
+
+The RAIL skills load the same way from their ``.mat`` files:
+``mccb.datasets.load_rail(mccb.datasets.rail_path("picking"))``.
 """
 
 from __future__ import annotations

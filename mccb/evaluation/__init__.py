@@ -13,8 +13,12 @@ Modules, one concept each:
 * :mod:`~mccb.evaluation.plots`: box plots and qualitative figures;
 * :mod:`~mccb.evaluation.cli`: the command line.
 
->>> from mccb.evaluation import SkillTask, run_skill          # doctest: +SKIP
->>> result = run_skill(SkillTask("lasa", "Sshape", "loo"))     # doctest: +SKIP
+>>> from mccb.evaluation import SkillTask, run_skill
+>>> result = run_skill(SkillTask("lasa", "Sshape", "train", ("cartesian", "mccb")))
+>>> result.demos.shape, sorted(result.reproductions)
+((7, 100, 2), ['cartesian', 'mccb'])
+>>> sorted({s.metric for s in result.scores})
+['constraint_error', 'dtwd', 'fd', 'sea', 'sse']
 """
 
 from __future__ import annotations
