@@ -159,12 +159,6 @@ def test_picking_via_points(rail_dir: Path) -> None:
 
 
 # --------------------------------------------------------------------------- the paper's claim
-@pytest.fixture(scope="module")
-def lasa_training() -> list:
-    """The five presets on all 25 LASA shapes, training protocol (two workers)."""
-    return run_tasks(build_tasks(["lasa"], "train", PRESET_METHODS), workers=2, progress=False)
-
-
 def _mean_sse(results: list, method: str) -> float:
     return float(np.mean([s.value for r in results for s in r.scores if s.method == method and s.metric == "sse"]))
 
@@ -174,21 +168,30 @@ def _mean_sse(results: list, method: str) -> float:
 ROUND_OFF = 1e-9
 
 
-def test_mccb_training_sse_not_above_presets_lasa(lasa_training: list) -> None:
-    for r in lasa_training:  # per shape, and so also over the dataset
-        mccb_sse = _mean_sse([r], "mccb")
-        for other in OTHER_PRESETS:
-            assert mccb_sse <= _mean_sse([r], other) * (1 + ROUND_OFF), (r.task.skill, other)
-    mccb_sse = _mean_sse(lasa_training, "mccb")
-    assert all(mccb_sse <= _mean_sse(lasa_training, o) * (1 + ROUND_OFF) for o in OTHER_PRESETS)
-
-
 @pytest.mark.parametrize("skill", ["picking", "pressing", "pushing"])
 def test_mccb_training_sse_not_above_presets_rail(rail_dir: Path, skill: str) -> None:
+    """Plumbing, not the paper's claim: "MCCB <= every preset" holds by construction of the
+    alpha grid, so this guards only that the method names reach the right weightings and
+    that each score lands on its method (a swapped table would break it). The 25-shape LASA
+    version of the same restatement was dropped; the independent check is the next test."""
     result = run_skill(SkillTask(skill, skill, "train", PRESET_METHODS, str(rail_dir)))
     mccb_sse = _mean_sse([result], "mccb")
     for other in OTHER_PRESETS:
         assert mccb_sse <= _mean_sse([result], other) * (1 + ROUND_OFF), other
+
+
+def test_scores_match_an_independent_fit_and_sse(rail_dir: Path) -> None:
+    """The evaluation's per-demo SSE of "tangent" and "mccb" on pressing equals a model fitted here
+    by hand (paper protocol: 5 components, seed 0) scored with a plain numpy sum of squares."""
+    result = run_skill(SkillTask("pressing", "pressing", "train", ("tangent", "mccb"), str(rail_dir)))
+    D = load_demonstrations("pressing", "pressing", str(rail_dir))
+    for method, weights in (("tangent", "tangent"), ("mccb", "auto")):
+        model = mccb.MCCB(n_components=5, weights=weights, random_state=0).fit(D)
+        for j in range(len(D)):
+            X = model.reproduce(D[j, 0], D[j, -1])
+            expected = float(((X - D[j]) ** 2).sum())
+            (got,) = [s.value for s in result.scores if s.method == method and s.metric == "sse" and s.demo == j]
+            assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
 
 
 # --------------------------------------------------------------------------- workers

@@ -129,6 +129,9 @@ def _training_sse(model, D, via_nodes):
 
 
 def test_auto_alpha_is_on_the_simplex_and_beats_the_grid_and_every_preset(picking_model, picking_demos):
+    # "beats the grid and every preset" holds by construction of the search (it minimises this
+    # SSE over a grid containing them); kept as plumbing: it checks that with_weights and
+    # reproduce -- the path evaluate uses -- give the SSE the search recorded.
     a = picking_model.alpha_
     assert np.all(a >= 0) and a.sum() == pytest.approx(1.0)
     np.testing.assert_allclose(picking_model.weights_, a / picking_model.beta_)
