@@ -17,7 +17,7 @@ The simulator's ``sim.skills.base.check_via_nodes`` can call it with
 >>> check_positive_int(0, "--workers")
 Traceback (most recent call last):
 ...
-mccb.exceptions.InvalidInputError: --workers must be >= 1, got 0
+mccb.exceptions.InvalidInputError: --workers must be at least 1, got 0
 >>> check_via_nodes([31.0, 64], n_nodes=100)
 [31, 64]
 >>> check_via_nodes([99], n_nodes=100, interior=True)
@@ -54,7 +54,7 @@ def check_positive_int(value: Any, name: str, minimum: int = 1, error: type[Exce
     if not is_integer(value):
         raise error(f"{name} must be an integer, got {value!r}")
     if int(value) < minimum:
-        raise error(f"{name} must be >= {minimum}, got {value!r}")
+        raise error(f"{name} must be at least {minimum}, got {value!r}")
     return int(value)
 
 

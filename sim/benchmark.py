@@ -26,7 +26,7 @@ import numpy as np
 
 from mccb.methods import METHODS
 from mccb.parallel import run_ordered
-from mccb.tables import write_csv
+from mccb.tables import markdown_table, write_csv
 from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
@@ -128,16 +128,16 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
         skills = list(dict.fromkeys(r.skill for r in sub))
         methods = list(dict.fromkeys(r.method for r in sub))
         n = sub[0].scenes
-        lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
-                  "| method | " + " | ".join(skills) + " |", "|---|" + "---:|" * len(skills)]
+        table = []
         for m in methods:
             cells = []
             for s in skills:
                 r = next(x for x in sub if x.skill == s and x.method == m)
                 via = "" if r.via_hit_rate is None else f" ({r.via_hit_rate:.0%})"
                 cells.append(f"{r.success_rate:.0%}{via}")
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
-        lines.append("")
+            table.append((m, *cells))
+        lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
+                  markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
     return "\n".join(lines)
 
 

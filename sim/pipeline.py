@@ -34,6 +34,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from mccb.methods import METHODS, N_COMPONENTS, Reproducer, enforces, make_method
+from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.randomize import PROP_RANGE, START_RANGE, random_layouts
 from sim.skill_data import N_NODES, DemonstrationSet, load_demonstrations
@@ -123,8 +124,7 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     """
     if video not in ("first", "all", "none"):
         raise InvalidInputError(f"video must be 'first', 'all' or 'none', got {video!r}")
-    if isinstance(n_scenes, bool) or int(n_scenes) != n_scenes or n_scenes < 1:
-        raise InvalidInputError(f"the number of scenes must be at least 1, got {n_scenes}")
+    check_positive_int(n_scenes, "the number of scenes", error=InvalidInputError)
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     data = load_demonstrations(skill, demos)  # validates the skill and the file first

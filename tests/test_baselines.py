@@ -233,7 +233,7 @@ def test_reproduce_rejects_bad_input(cls: type, D: np.ndarray, kwargs: dict, mes
 
 @pytest.mark.parametrize("cls", [ProMPBaseline, DMPBaseline])
 def test_bad_hyper_parameters(cls: type, D: np.ndarray) -> None:
-    with pytest.raises(InvalidInputError, match="n_weights_per_dim must be >= 2"):
+    with pytest.raises(InvalidInputError, match="n_weights_per_dim must be at least 2"):
         cls(n_weights_per_dim=1).fit(D)
     with pytest.raises(InvalidInputError, match="n_weights_per_dim must be an integer"):
         cls(n_weights_per_dim=2.5).fit(D)

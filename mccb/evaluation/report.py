@@ -25,7 +25,7 @@ import numpy as np
 
 from mccb.evaluation.protocol import DATASETS, METHODS, Score, SkillResult, WeightRecord, metric_names
 from mccb.scoring import METRICS
-from mccb.tables import write_csv
+from mccb.tables import markdown_table, write_csv
 
 __all__ = [
     "SummaryRow",
@@ -195,8 +195,7 @@ def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: di
         title = f"{heading} {dataset}"
         if counts and dataset in counts:
             title += f" ({counts[dataset]})"
-        out += [title, "", "| method | " + " | ".join(metric_label(k) for k in metrics_) + " |",
-                "|---|" + "---:|" * len(metrics_)]
+        table = []
         for m in methods:
             cells = []
             for k in metrics_:
@@ -208,8 +207,9 @@ def markdown_tables(rows: Sequence[SummaryRow], heading: str = "###", counts: di
                 else:
                     cell = f"{_fmt(r.mean)} ± {_fmt(r.std)}, med {_fmt(r.median)}"
                 cells.append(f"**{cell}**" if best.get(k) == m else cell)
-            out.append(f"| {method_label(m)} | " + " | ".join(cells) + " |")
-        out.append("")
+            table.append((method_label(m), *cells))
+        header = ("method", *(metric_label(k) for k in metrics_))
+        out += [title, "", markdown_table(header, table, align=("---",) + ("---:",) * len(metrics_)), ""]
     return "\n".join(out)
 
 
