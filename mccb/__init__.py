@@ -18,7 +18,7 @@ The RAIL skills load the same way from their ``.mat`` files:
 
 from __future__ import annotations
 
-from mccb import coordinates, datasets, metrics
+from mccb import coordinates, datasets, methods, metrics, scoring
 from mccb.coordinates import CARTESIAN, LAPLACIAN, TANGENT, Coordinate, LinearCoordinate
 from mccb.exceptions import (
     InfeasibleProblemError,
@@ -39,6 +39,8 @@ __all__ = [
     "coordinates",
     "datasets",
     "metrics",
+    "methods",
+    "scoring",
     "Coordinate",
     "LinearCoordinate",
     "CARTESIAN",

@@ -26,7 +26,7 @@ import numpy as np
 
 from mccb.methods import METHODS
 from mccb.parallel import run_ordered
-from mccb.tables import markdown_table, write_csv
+from mccb.tables import markdown_table as _markdown_table, write_csv
 from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
@@ -137,7 +137,7 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
                 cells.append(f"{r.success_rate:.0%}{via}")
             table.append((m, *cells))
         lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
-                  markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
+                  _markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
     return "\n".join(lines)
 
 
