@@ -59,7 +59,8 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
 
     Args:
         X: ``(T, 3)`` tool-centre trajectory in the skill's frame (m).
-        skill: ``"picking"``, ``"pressing"`` or ``"pushing"``; may be omitted with ``layout``.
+        skill: a registered skill (:func:`sim.skills.registry.names`, e.g. ``"picking"``);
+            may be omitted with ``layout``.
         via_nodes: node indices that must pass through the via points (picking: two;
             pressing: none or one, the first peg; pushing: none or one, behind the lid).
         layout: the scene's props; when omitted they are laid out from ``X``

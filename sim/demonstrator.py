@@ -25,8 +25,8 @@ does the same in the sim:
    smooth sideways bow :math:`a \\sin(\\pi s)` (zero at both ends, ``lateral_jitter``)
    and the approach heights over the contacts vary by ``height_jitter``.
 3. **Timing.** The contact keypoints are scheduled at fixed phases of the
-   motion (:data:`CONTACT_PHASES`, e.g. the picking via nodes 31 and 64 of
-   100), and every segment's share of its stretch varies by ``timing_jitter``.
+   motion (the skill's :attr:`~sim.skills.base.SkillLayout.contact_phases`, e.g.
+   the picking via nodes 31 and 64 of 100), and every segment's share of its stretch varies by ``timing_jitter``.
    The first demonstration (the alignment reference) has no timing jitter, so
    after DTW alignment the contacts sit at the skill's via nodes.
 4. **Recording.** The arm tracks the path in MuJoCo (:func:`sim.track`); the
@@ -60,24 +60,8 @@ __all__ = [
     "Demonstrator",
     "DemonstratorConfig",
     "Demonstrations",
-    "CONTACT_PHASES",
-    "SKILL_VIA_NODES",
     "min_jerk",
 ]
-
-#: Phase (fraction of the motion) at which each contact keypoint is reached.
-CONTACT_PHASES: dict[str, tuple[float, ...]] = {
-    "picking": (31 / 99, 64 / 99),
-    "pressing": (45 / 99,),
-    "pushing": (64 / 99,),
-}
-#: The via nodes (of 100) that the demonstrator's contacts land on, per skill.
-SKILL_VIA_NODES: dict[str, list[int]] = {
-    skill: [round(p * 99) for p in phases] for skill, phases in CONTACT_PHASES.items()
-}
-#: Nominal demonstration length (s) per skill, near the RAIL recordings' (8.5, 7.7, 5.4 s).
-DURATIONS: dict[str, float] = {"picking": 8.5, "pressing": 7.7, "pushing": 5.4}
-
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
     """Minimum-jerk time scaling :math:`10\\tau^3 - 15\\tau^4 + 6\\tau^5` on [0, 1]."""
@@ -98,7 +82,7 @@ class DemonstratorConfig:
         height_jitter: Standard deviation of the approach heights over contacts.
         lateral_jitter: Standard deviation of the sideways bow of free segments.
         timing_jitter: Relative standard deviation of segment durations.
-        duration: Length of one demonstration (s); default per skill.
+        duration: Length of one demonstration (s); default the skill's ``demo_duration``.
         max_attempts: Tries per demonstration before giving up.
     """
 
@@ -170,7 +154,7 @@ class Demonstrator:
     """Records kinesthetic-style demonstrations of a skill in the sim.
 
     Args:
-        skill: ``"picking"``, ``"pressing"`` or ``"pushing"``.
+        skill: a registered skill (:func:`sim.skills.registry.names`).
         config: Variation and counts; keyword arguments override its fields.
         layout: The nominal scene (default: the skill's default layout).
         robot_xml: A Panda MJCF (default the embedded model).
@@ -188,7 +172,7 @@ class Demonstrator:
 
     @property
     def duration(self) -> float:
-        return float(self.config.duration or DURATIONS[self.skill])
+        return float(self.config.duration or self.layout_cls.demo_duration)
 
     # ------------------------------------------------------------------ scene
     def scene_for(self, rng: np.random.Generator) -> SkillLayout:
@@ -206,7 +190,7 @@ class Demonstrator:
         for k in range(1, len(keys) - 1):  # approach heights over the contacts
             if k not in contact:
                 keys[k, 2] += rng.normal(0.0, c.height_jitter)
-        phases = CONTACT_PHASES[self.skill]
+        phases = layout.contact_phases
         if len(phases) != len(via_keys):
             raise SimError(f"{self.skill}: {len(via_keys)} contact keypoints but {len(phases)} contact phases")
         # Each stretch (between contact keypoints) gets its phase budget, split by segment length.
@@ -273,7 +257,7 @@ class Demonstrator:
             if on_demo is not None:
                 on_demo(j)
         times = [np.linspace(0.0, self.duration, self.config.n_samples) for _ in positions]
-        return Demonstrations(self.skill, positions, times, layouts, SKILL_VIA_NODES[self.skill], attempts)
+        return Demonstrations(self.skill, positions, times, layouts, self.layout_cls.demo_via_nodes(), attempts)
 
 
 def _sideways(d: np.ndarray) -> np.ndarray:

@@ -9,8 +9,13 @@ floor is at ``z = -0.75`` m. A scene holds:
   (``front``, ``side``, ``top``);
 * the robot (the embedded Panda or a user's MJCF, see :mod:`sim.robot`), attached at the
   origin; its names are prefixed ``panda/`` in the compiled model;
-* the props of a skill layout (see :mod:`sim.skills`), placed from the layout's task
-  frame.
+* the props of a skill layout (see :mod:`sim.skills`): each prop owns its MJCF and the
+  scene attaches it (names prefixed ``<prop>/``); :attr:`Scene.props` keeps them, and
+  code reads their state through ``scene.physics.bind(element)``.
+
+The scene does not know what a skill is: it takes anything with an ``add_props(arena,
+robot)`` method (:class:`PropSource`), so :mod:`sim.skills` imports this module and not
+the other way round.
 
 Contact filtering: world and props use ``contype=1, conaffinity=3``; the arm uses
 ``contype=2, conaffinity=1`` (see ``assets/panda.xml``), so the arm touches the world but
@@ -30,7 +35,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol, Sequence
 
 import mujoco
 import numpy as np
@@ -39,8 +44,11 @@ from dm_control import mjcf
 from sim.exceptions import UnknownCameraError
 from sim.robot import Robot, load_robot
 
-if TYPE_CHECKING:  # pragma: no cover
-    from sim.skills.base import SkillLayout
+
+class PropSource(Protocol):
+    """What a scene needs from a skill layout: attach its props, return them."""
+
+    def add_props(self, arena: mjcf.RootElement, robot: Robot) -> Sequence[Any]: ...
 
 #: Table-top extent in the base frame (m): x range, y range; the top is z = 0.
 TABLE_X = (-0.30, 1.10)
@@ -128,13 +136,20 @@ class RobotIndex:
     kv: np.ndarray
 
     @classmethod
-    def from_model(cls, model: mujoco.MjModel, robot: Robot, prefix: str = "panda/") -> "RobotIndex":
+    def from_physics(cls, physics: mjcf.Physics, robot: Robot) -> "RobotIndex":
+        """Look the robot's parts up through their MJCF elements (``physics.bind``)."""
+        model: mujoco.MjModel = physics.model.ptr
         spec = robot.spec
-        jids = [model.joint(prefix + j).id for j in spec.arm_joints]
-        aids = [model.actuator(prefix + a).id for a in spec.arm_actuators]
-        hids = [model.actuator(prefix + a).id for a in spec.hold_actuators]
-        hand = model.body(prefix + spec.hand_body).id
-        base = model.body(prefix + spec.base_body).id
+        root = robot.mjcf_model
+
+        def ids(kind: str, names: Sequence[str]) -> list[int]:
+            return [int(physics.bind(root.find(kind, n)).element_id) for n in names]
+
+        jids = ids("joint", spec.arm_joints)
+        aids = ids("actuator", spec.arm_actuators)
+        hids = ids("actuator", spec.hold_actuators)
+        (hand,) = ids("body", [spec.hand_body])
+        (base,) = ids("body", [spec.base_body])
 
         def subtree(root: int) -> list[int]:
             return [b for b in range(model.nbody) if _is_descendant(model, b, root)]
@@ -152,7 +167,7 @@ class RobotIndex:
             dof_adr=model.jnt_dofadr[jids].copy(),
             actuator_ids=np.asarray(aids),
             hold_actuator_ids=np.asarray(hids, dtype=int),
-            tcp_site=model.site(prefix + spec.tcp_site).id,
+            tcp_site=ids("site", [spec.tcp_site])[0],
             hand_body=hand,
             hand_geoms=hand_geoms,
             arm_geoms=arm_geoms,
@@ -183,21 +198,22 @@ class Scene:
     Attributes:
         model, data: the compiled :class:`mujoco.MjModel` and its :class:`mujoco.MjData`.
         robot: the :class:`~sim.robot.Robot` and ``index`` its :class:`RobotIndex`.
-        mjcf_model: the :mod:`dm_control.mjcf` root it was compiled from.
+        mjcf_model: the :mod:`dm_control.mjcf` root it was compiled from, and
+            ``physics`` its :class:`dm_control.mjcf.Physics` (``physics.bind(element)``).
+        props: the layout's attached props (:class:`sim.skills.props.Prop`).
     """
 
-    def __init__(self, layout: "SkillLayout | None" = None, robot_xml: str | Path | None = None,
+    def __init__(self, layout: PropSource | None = None, robot_xml: str | Path | None = None,
                  timestep: float = 0.002, robot: Robot | None = None):
         self.layout = layout
         self.robot = robot if robot is not None else load_robot(robot_xml)
         self.mjcf_model = build_arena(self.robot, timestep=timestep)
-        if layout is not None:
-            layout.add_props(self.mjcf_model, self.robot)
+        self.props = [] if layout is None else list(layout.add_props(self.mjcf_model, self.robot))
         self.physics = mjcf.Physics.from_mjcf_model(self.mjcf_model)
         # Plain mujoco structs: the rest of sim uses the mujoco API directly.
         self.model: mujoco.MjModel = self.physics.model.ptr
         self.data: mujoco.MjData = self.physics.data.ptr
-        self.index = RobotIndex.from_model(self.model, self.robot)
+        self.index = RobotIndex.from_physics(self.physics, self.robot)
         self.reset()
 
     @property

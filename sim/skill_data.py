@@ -13,11 +13,12 @@ scenes are drawn. Sources:
   the skill's task frame maps into the arm's workspace);
 * a ``.npz`` written by :meth:`Demonstrations.save_npz`.
 
-Via nodes (of 100): the file's own ``via_nodes`` entry if it has one, else the
-paper's picking nodes 31 and 64, for pressing the node where the first press
-bottoms out (the lowest node before the path rises between the presses), and
-for pushing the node where the mean path has come down behind the lid
-(:meth:`PushingLayout.behind_node`).
+Via nodes (of :data:`N_NODES`): the file's own ``via_nodes`` entry if it has
+one, else what the skill class finds in the demonstrations' mean path
+(:meth:`SkillLayout.infer_via_nodes`: the paper's picking nodes 31 and 64, for
+pressing the node where the first press bottoms out, for pushing the node
+where the mean path has come down behind the lid); a skill that cannot find
+them says so.
 """
 
 from __future__ import annotations
@@ -28,13 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mccb.evaluation.protocol import N_NODES, via_nodes_of
 from sim.exceptions import InvalidInputError, InvalidLayoutError
-from sim.skills import SkillLayout, layout_class
+from sim.skills import N_NODES, SkillLayout, layout_class
 
 __all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES", "infer_via_nodes"]
-
-_DEFAULT_VIA = {"picking": list(via_nodes_of("picking"))}
 
 
 @dataclass
@@ -104,26 +102,9 @@ def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | N
 
 
 def infer_via_nodes(skill: str, D: np.ndarray) -> list[int]:
-    """The via nodes for preprocessed demonstrations D (N, 100, 3) without a ``via_nodes`` entry."""
-    if skill in _DEFAULT_VIA:
-        return list(_DEFAULT_VIA[skill])
-    mean = D.mean(axis=0)
-    if skill == "pushing":
-        from sim.skills.pushing import PushingLayout
-
-        try:
-            return [PushingLayout.behind_node(mean)]
-        except InvalidLayoutError as exc:
-            raise InvalidInputError(f"the pushing demonstrations do not show a push: {exc}") from exc
-    from sim.skills.pressing import PRESS_SEPARATION
-
-    high = np.nonzero(mean[:, 2] >= mean[-1, 2] + PRESS_SEPARATION)[0]
-    if len(high) == 0 or high[-1] < 1:
-        raise InvalidInputError(
-            "the pressing demonstrations do not show two presses: their mean path never rises "
-            f"{PRESS_SEPARATION} m above its end between them"
-        )
-    return [int(np.argmin(mean[: high[-1], 2]))]
+    """The via nodes for preprocessed demonstrations D (N, 100, 3) without a ``via_nodes``
+    entry: the skill class's :meth:`~sim.skills.base.SkillLayout.infer_via_nodes` of their mean."""
+    return layout_class(skill).infer_via_nodes(np.asarray(D, float).mean(axis=0))
 
 
 def load_demonstrations(skill: str, path: str | Path | None = None) -> DemonstrationSet:

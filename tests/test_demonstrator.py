@@ -6,8 +6,12 @@ import numpy as np
 import pytest
 
 import mccb
-from sim.demonstrator import SKILL_VIA_NODES, Demonstrator, min_jerk
+from sim.demonstrator import Demonstrator, min_jerk
 from sim.skill_data import embedded_path, load_demonstrations
+
+#: The via nodes the shipped demonstrations were recorded with (the paper's picking nodes;
+#: pressing's first press and pushing's descent behind the lid), written out, not derived.
+SHIPPED_VIA_NODES = {"picking": [31, 64], "pressing": [45], "pushing": [64]}
 
 
 def test_min_jerk_starts_and_ends_at_rest():
@@ -35,7 +39,7 @@ def test_demonstrations_are_reproducible_from_the_seed(two_picking_demos):
 def test_demonstrations_touch_the_magnets_at_the_via_nodes(two_picking_demos):
     D = mccb.preprocess(two_picking_demos.positions, n_nodes=100)
     ref_layout = two_picking_demos.layouts[0]
-    for node, magnet in zip(SKILL_VIA_NODES["picking"], ref_layout.via_points()):
+    for node, magnet in zip(SHIPPED_VIA_NODES["picking"], ref_layout.via_points()):
         assert np.linalg.norm(D[0, node] - magnet) < 0.01
     # varied like a person's: the two demonstrations differ by centimetres, not by nothing
     gap = np.max(np.linalg.norm(D[0] - D[1], axis=1))
@@ -59,7 +63,7 @@ def test_embedded_demonstrations_ship_with_the_package(skill):
     assert embedded_path(skill).is_file()
     data = load_demonstrations(skill)
     assert len(data.raw) == 6 and all(p.shape == (1000, 3) for p in data.raw)
-    assert data.via_nodes == SKILL_VIA_NODES[skill]
+    assert data.via_nodes == SHIPPED_VIA_NODES[skill]
     assert data.source == "embedded"
 
 
@@ -72,9 +76,10 @@ def test_bad_configuration_is_rejected():
         Demonstrator("juggling")
 
 
-def test_the_embedded_demonstrations_are_what_the_demonstrator_records():
+@pytest.mark.parametrize("skill", ["picking", "pressing", "pushing"])
+def test_the_embedded_demonstrations_are_what_the_demonstrator_records(skill):
     """The shipped files are not stale: re-recording (seed 0) gives the same paths."""
-    shipped = mccb.datasets.load_rail(embedded_path("pushing"))
-    again = Demonstrator("pushing", n_demos=2, seed=0).demonstrate()
+    shipped = mccb.datasets.load_rail(embedded_path(skill))
+    again = Demonstrator(skill, n_demos=2, seed=0).demonstrate()
     for a, b in zip(again.positions, shipped[:2]):
         np.testing.assert_allclose(a, b, atol=1e-6)

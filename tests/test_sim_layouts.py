@@ -24,14 +24,31 @@ def test_explicit_layouts_tell_start_goal_and_via_points(cls):
     t = layout.targets()
     assert t["start"].shape == (3,) and t["goal"].shape == (3,)
     assert t["via"].shape == (cls.n_via, 3)
-    base = layout.targets_in_base()
-    for key in t:
-        np.testing.assert_allclose(base[key], cls.frame.to_base(t[key]))
-    assert layout_class(cls.skill) is cls and SKILLS[cls.skill] is cls
+    # plumbing: the registry hands out the class itself
+    assert layout_class(cls.skill) is cls
+    assert SKILLS[cls.skill] is cls
     X, via = layout.scripted_path(30)
     assert X.shape == (30, 3) and len(via) == cls.n_via
-    np.testing.assert_allclose(X[0], t["start"]) and np.testing.assert_allclose(X[-1], t["goal"])
+    np.testing.assert_allclose(X[0], t["start"])
+    np.testing.assert_allclose(X[-1], t["goal"])
     np.testing.assert_allclose(X[via], t["via"])
+
+
+@pytest.mark.parametrize("cls, skill_point, base_point", [
+    # the documented frames: picking is the base frame; pressing: yaw +90 deg, origin
+    # (0.35, 0.10, 0.10); pushing: yaw -90 deg, origin (0.60, 0.35, 0.12)
+    (PickingLayout, (0.1, 0.2, 0.3), (0.1, 0.2, 0.3)),
+    (PressingLayout, (0.1, 0.0, 0.0), (0.35, 0.20, 0.10)),
+    (PressingLayout, (0.0, -0.1, -0.1), (0.45, 0.10, 0.0)),
+    (PushingLayout, (0.0, 0.1, 0.0), (0.70, 0.35, 0.12)),
+    (PushingLayout, (0.1, 0.0, -0.12), (0.60, 0.25, 0.0)),
+])
+def test_targets_map_to_the_documented_places_in_the_base_frame(cls, skill_point, base_point):
+    np.testing.assert_allclose(cls.frame.to_base(np.array(skill_point)), base_point, atol=1e-12)
+    layout = cls()
+    assert layout.table_z() == pytest.approx(-cls.frame.origin[2])
+    base = layout.targets_in_base()
+    assert base["goal"][2] > 0.0 and np.all(base["via"][:, 2] > 0.0)  # above the table top z = 0
 
 
 def test_reach_checks_tell_reachable_from_unreachable_layouts():
@@ -48,22 +65,25 @@ def test_props_are_built_where_the_layout_says():
     picking = PickingLayout(start=(0.4, -0.2, 0.3), magnets=((0.62, -0.12, 0.10), (0.50, 0.15, 0.14)),
                             place=(0.45, 0.3, 0.2))
     scene = Scene(picking)
-    for i, top in enumerate(picking.magnets):
-        centre = scene.data.xpos[scene.model.body(f"magnet_{i}").id]
+    magnets = [p for p in scene.props if p.name.startswith("magnet")]
+    assert [p.name for p in scene.props] == ["block_0", "magnet_0", "block_1", "magnet_1"]
+    for magnet, top in zip(magnets, picking.magnets):
+        centre = scene.physics.bind(magnet.frame).xpos
         np.testing.assert_allclose(centre + [0, 0, 0.004], top, atol=1e-9)
+    assert scene.model.body("magnet_0/").id == scene.physics.bind(magnets[0].frame).element_id  # names prefixed
 
     pressing = PressingLayout(start=(0.0, -0.2, 0.25), pegs=((-0.05, -0.05, 0.02), (0.04, -0.02, 0.0)))
     scene = Scene(pressing)
     m, d = scene.model, scene.data
     for i, pressed in enumerate(pressing.pegs):
-        g = m.geom(f"peg_{i}").id
+        g = m.geom(f"pegboard/peg_{i}").id
         top = d.geom_xpos[g] + [0, 0, m.geom_size[g][1]]
         np.testing.assert_allclose(top, pressing.frame.to_base(pressed) + [0, 0, pressing.travel], atol=1e-9)
 
     pushing = PushingLayout(start=(0.0, -0.3, 0.15), push_end=(0.05, -0.1, -0.03), lid_travel=0.05)
     scene = Scene(pushing)
     m, d = scene.model, scene.data
-    lid = m.geom("lid").id
+    lid = m.geom("box/lid").id
     # Lid back face (skill -y side) when shut = push_end + 0.012 m along skill +y.
     back_open = pushing.frame.from_base(d.geom_xpos[lid])[1] - m.geom_size[lid][1]
     assert back_open == pytest.approx(pushing.push_end[1] + 0.012 - 0.05, abs=1e-9)

@@ -1,4 +1,4 @@
-"""The paper's robot skills: task frames, scene layouts and task predicates.
+"""The robot skills: one class a skill, registered in :mod:`sim.skills.registry`.
 
 =========  ===========================  ==============================================
 skill      layout                       task frame in the Panda base frame
@@ -20,30 +20,24 @@ Example (a scene from explicit prop positions, and what a reproduction must hit)
 
 from __future__ import annotations
 
-from sim.exceptions import UnknownSkillError
-from sim.skills.base import SkillLayout, TaskMonitor, check_via_nodes
+from sim.skills import registry
+from sim.skills.base import N_NODES, SkillLayout, TaskMonitor, check_via_nodes
 from sim.skills.picking import PickingLayout
 from sim.skills.pressing import PressingLayout
 from sim.skills.pushing import PushingLayout
+from sim.skills.props import Prop
+from sim.skills.registry import SKILLS
 
 #: Alias: a skill's layout *is* its scene description.
 SceneLayout = SkillLayout
 
-#: Skill name -> layout class.
-SKILLS: dict[str, type[SkillLayout]] = {
-    "picking": PickingLayout,
-    "pressing": PressingLayout,
-    "pushing": PushingLayout,
-}
+# The one place the built-in skills are registered.
+for _skill in (PickingLayout, PressingLayout, PushingLayout):
+    registry.register(_skill)
+del _skill
 
+#: The class of a skill by name (:func:`sim.skills.registry.get`).
+layout_class = registry.get
 
-def layout_class(skill: str) -> type[SkillLayout]:
-    """The layout class of ``skill``, or :class:`UnknownSkillError` listing the skills."""
-    try:
-        return SKILLS[skill]
-    except (KeyError, TypeError):
-        raise UnknownSkillError(f"unknown skill {skill!r}; choose from {', '.join(SKILLS)}") from None
-
-
-__all__ = ["SKILLS", "SceneLayout", "PickingLayout", "PressingLayout", "PushingLayout", "SkillLayout", "TaskMonitor",
-           "check_via_nodes", "layout_class"]
+__all__ = ["SKILLS", "N_NODES", "SceneLayout", "PickingLayout", "PressingLayout", "PushingLayout", "Prop",
+           "SkillLayout", "TaskMonitor", "check_via_nodes", "layout_class", "registry"]

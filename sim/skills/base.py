@@ -1,4 +1,29 @@
-"""What every skill provides: a task frame, a scene layout and a task monitor.
+"""What every skill provides: a task frame, a scene layout, props, a demonstrator and a monitor.
+
+A skill is one class, a :class:`SkillLayout` subclass in ``sim/skills/NAME.py``,
+registered once with :func:`sim.skills.registry.register`. Generic code (new scenes in
+:mod:`sim.randomize`, the demonstrator, loading demonstrations, tracking) asks the class
+and never switches on the skill's name. What a skill class says:
+
+==========================  =================================================================
+class member                what it tells
+==========================  =================================================================
+``skill``, ``description``  its registry name and a one-line description (CLI help)
+``frame``                   the task frame in the Panda base frame (:mod:`sim.frames`)
+``n_via``                   how many via points a reproduction must hit
+fields, ``goal``,           the scene: start and props in the skill frame, and the targets
+``via_points``
+``within_reach_envelope``   a quick reach check (exact: ``Tracker.reach_errors``)
+``randomized``              how its props move in a new scene (:func:`sim.randomize.perturb`)
+``props``                   its props, each a :class:`sim.skills.props.Prop` owning its MJCF
+``connect``                 what joins props to the robot (welds, contact exclusions)
+``monitor``                 the task predicate, watching the rollout
+``keypoints``,              the demonstrator's corner points, the phases at which it reaches
+``contact_phases``,         each contact and a demonstration's length
+``demo_duration``
+``infer_via_nodes``         the via nodes of demonstrations from their mean path
+``from_trajectory``         lay the props out so that a given path does the task
+==========================  =================================================================
 
 A **layout** (a frozen dataclass, one per skill) holds the prop positions and the start
 pose *in the skill's own frame*; it can be written by hand (e.g. by a demonstrator that
@@ -17,19 +42,23 @@ from __future__ import annotations
 
 import abc
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
 import numpy as np
 from dm_control import mjcf
 
-from sim.exceptions import InvalidLayoutError, InvalidViaNodesError
+from sim.exceptions import InvalidInputError, InvalidLayoutError, InvalidViaNodesError
 from sim.frames import TaskFrame
 
 if TYPE_CHECKING:  # pragma: no cover
     from sim.robot import Robot
     from sim.scene import Scene
+    from sim.skills.props import Prop
 
 Vec3 = tuple[float, float, float]
+
+#: Nodes of a preprocessed demonstration (the paper's 100); via nodes index them.
+N_NODES = 100
 
 
 def vec3(value: Any, name: str) -> Vec3:
@@ -38,6 +67,11 @@ def vec3(value: Any, name: str) -> Vec3:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise InvalidLayoutError(f"{name} must be 3 finite numbers (x, y, z), got {value!r}")
     return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def shifted(points: Sequence[Sequence[float]], offsets: np.ndarray) -> tuple[Vec3, ...]:
+    """``points`` each moved by its row of ``offsets``, as a tuple of 3-tuples."""
+    return tuple(tuple(np.asarray(p, float) + o) for p, o in zip(points, offsets))
 
 
 def check_via_nodes(via_nodes: Sequence[int] | None, n_nodes: int, expected: int | None = None) -> list[int]:
@@ -81,12 +115,22 @@ class TaskMonitor(abc.ABC):
 class SkillLayout(abc.ABC):
     """Base of the per-skill layouts (see module doc). Coordinates in the skill frame (m)."""
 
-    #: Skill name, e.g. ``"picking"``.
+    #: Skill name, e.g. ``"picking"``: the registry key and the CLI's choice.
     skill: ClassVar[str]
+    #: One line for the CLI's help, e.g. ``"collect two magnets and carry them to a place"``.
+    description: ClassVar[str] = ""
     #: The skill frame in the Panda base frame.
     frame: ClassVar[TaskFrame]
     #: Number of via points a reproduction must hit in this skill's scenes.
     n_via: ClassVar[int]
+    #: Demonstrator: phase (fraction of the motion, in [0, 1]) at which each contact
+    #: keypoint (:meth:`keypoints`' via keys) is reached.
+    contact_phases: ClassVar[tuple[float, ...]] = ()
+    #: Demonstrator: nominal length of one demonstration (s).
+    demo_duration: ClassVar[float] = 6.0
+    #: Via nodes (of :data:`N_NODES`) used for demonstrations that do not name theirs,
+    #: or ``None`` when :meth:`infer_via_nodes` finds them in the mean path.
+    fixed_via_nodes: ClassVar[tuple[int, ...] | None] = None
 
     start: Vec3
 
@@ -105,16 +149,58 @@ class SkillLayout(abc.ABC):
         """Lay the props out so that the trajectory ``X`` (T, 3), skill frame, does the task."""
 
     @abc.abstractmethod
-    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
-        """Add this layout's props (bodies, joints, equalities) to a scene's MJCF."""
+    def props(self) -> "Sequence[Prop]":
+        """This scene's props, built fresh: each owns its MJCF; the scene attaches them."""
+
+    def connect(self, arena: mjcf.RootElement, robot: "Robot", props: "Sequence[Prop]") -> None:  # noqa: B027
+        """Add what joins the attached ``props`` to the robot or to each other (welds,
+        contact exclusions) to the scene's MJCF ``arena``. Nothing by default."""
+
+    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> list["Prop"]:
+        """Attach this layout's props to a scene's MJCF and connect them; return the props."""
+        props = list(self.props())
+        for prop in props:
+            prop.attach_to(arena)
+        self.connect(arena, robot, props)
+        return props
 
     @abc.abstractmethod
     def monitor(self, scene: "Scene") -> TaskMonitor:
-        """Build the task monitor for a compiled scene that holds these props."""
+        """Build the task monitor for a compiled scene that holds these props
+        (``scene.props``, looked up with ``scene.physics.bind``)."""
+
+    @abc.abstractmethod
+    def randomized(self, start: np.ndarray, offsets: "Callable[[int], np.ndarray]") -> "SkillLayout":
+        """A copy with ``start`` and the props moved: ``offsets(k)`` draws ``k`` random
+        offsets ``(k, 3)`` (uniform in x and y, zero z). Raise :class:`InvalidLayoutError`
+        for a draw that does not make a workable scene (it is drawn again)."""
 
     @abc.abstractmethod
     def keypoints(self) -> tuple[np.ndarray, list[int]]:
         """Corner points (K, 3) of a simple path that does the task, and which are via points."""
+
+    @classmethod
+    def demo_via_nodes(cls, n_nodes: int = N_NODES) -> list[int]:
+        """The via nodes the demonstrator's contacts land on (:attr:`contact_phases`)."""
+        return [round(p * (n_nodes - 1)) for p in cls.contact_phases]
+
+    @classmethod
+    def infer_via_nodes(cls, mean: np.ndarray) -> list[int]:
+        """Via nodes of demonstrations without a ``via_nodes`` entry, from their mean path
+        ``(N_NODES, 3)``: :attr:`fixed_via_nodes` if the skill has them, none for a skill
+        without via points; other skills override this.
+
+        Raises:
+            InvalidInputError: the skill cannot find its via nodes in a path.
+        """
+        if cls.fixed_via_nodes is not None:
+            return list(cls.fixed_via_nodes)
+        if cls.n_via == 0:
+            return []
+        raise InvalidInputError(
+            f"{cls.skill} cannot find its {cls.n_via} via node(s) in demonstrations; "
+            "give them in the file's via_nodes entry"
+        )
 
     def scripted_path(self, n_nodes: int = 100) -> tuple[np.ndarray, list[int]]:
         """A straight-segment path through :meth:`keypoints`, ``(n_nodes, 3)``, and its via nodes.

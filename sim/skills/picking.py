@@ -23,16 +23,16 @@ and the magnet is still held (weld active, within 0.01 m of its slot) at the end
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
-import mujoco
 import numpy as np
 from dm_control import mjcf
 
 from sim.exceptions import InvalidLayoutError
 from sim.frames import TaskFrame
-from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
+from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, shifted, vec3
+from sim.skills.props import Prop
 from sim.trajectory import validate_trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -53,6 +53,9 @@ SLOTS = (
     (((-0.0105 - MAGNET_THICKNESS / 2 - 0.001), 0.0, 0.085), (0.7071068, 0.0, -0.7071068, 0.0)),
 )
 MAGNET_COLORS = ((0.55, 0.25, 0.75, 1.0), (0.15, 0.35, 0.85, 1.0))
+#: Smallest block centre separation in base x or in base y that the hand fits (m):
+#: hand half-size (0.022 m along x, 0.10 m along y) + block half-size + 1 cm.
+HAND_CLEAR_X, HAND_CLEAR_Y = 0.022 + 0.03 + 0.01, 0.10 + 0.03 + 0.01
 
 
 @dataclass(frozen=True)
@@ -60,8 +63,14 @@ class PickingLayout(SkillLayout):
     """Picking scene: ``start``, the two magnets' top centres, and the ``place`` (goal) point."""
 
     skill: ClassVar[str] = "picking"
+    description: ClassVar[str] = "collect two magnets from their blocks and carry them to a place point"
     frame: ClassVar[TaskFrame] = TaskFrame(0.0, (0.0, 0.0, 0.0), "Panda base frame")
     n_via: ClassVar[int] = 2
+    #: The magnets at nodes 31 and 64 of 100 (the paper's picking via nodes); near the
+    #: RAIL recordings' 8.5 s.
+    contact_phases: ClassVar[tuple[float, ...]] = (31 / 99, 64 / 99)
+    demo_duration: ClassVar[float] = 8.5
+    fixed_via_nodes: ClassVar[tuple[int, ...] | None] = (31, 64)
 
     start: Vec3 = (0.45, -0.20, 0.35)
     magnets: tuple[Vec3, Vec3] = ((0.70, -0.05, 0.16), (0.60, 0.08, 0.08))
@@ -106,41 +115,94 @@ class PickingLayout(SkillLayout):
         nodes = check_via_nodes(via_nodes, len(X), expected=2)
         return cls(start=tuple(X[0]), magnets=(tuple(X[nodes[0]]), tuple(X[nodes[1]])), place=tuple(X[-1]))
 
-    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
-        hand = robot.mjcf_model.find("body", robot.spec.hand_body)
+    def props(self) -> list[Prop]:
+        """Per magnet: its block, then the (free) magnet on top."""
         table = self.table_z()
+        out: list[Prop] = []
         for i, (x, y, z) in enumerate(self.magnets):
-            block_h = z - MAGNET_THICKNESS - table
-            arena.worldbody.add(
-                "geom", name=f"block_{i}", type="box", size=[BLOCK_HALF, BLOCK_HALF, block_h / 2],
-                pos=[x, y, table + block_h / 2], rgba=[0.78, 0.78, 0.74, 1.0], contype=1, conaffinity=3,
-            )
-            body = arena.worldbody.add("body", name=f"magnet_{i}", pos=[x, y, z - MAGNET_THICKNESS / 2])
-            body.add("freejoint", name=f"magnet_{i}_free")
-            body.add(
-                "geom", name=f"magnet_{i}", type="cylinder", size=[self.magnet_radius, MAGNET_THICKNESS / 2],
-                mass=0.02, rgba=list(MAGNET_COLORS[i]), contype=1, conaffinity=3,
-                margin=CAPTURE_RANGE, gap=CAPTURE_RANGE, friction=[0.9, 0.01, 0.001],
-            )
+            out.append(Block(f"block_{i}", top=(x, y, z - MAGNET_THICKNESS), table=table))
+            out.append(Magnet(f"magnet_{i}", pos=(x, y, z - MAGNET_THICKNESS / 2), radius=self.magnet_radius,
+                              rgba=MAGNET_COLORS[i]))
+        return out
+
+    def connect(self, arena: mjcf.RootElement, robot: "Robot", props: Sequence[Prop]) -> None:
+        """A weld (inactive until capture) from the hand to each magnet, onto its slot."""
+        hand = robot.mjcf_model.find("body", robot.spec.hand_body)
+        for i, magnet in enumerate(p for p in props if isinstance(p, Magnet)):
             pos, quat = SLOTS[i]
-            arena.equality.add(
-                "weld", name=f"magnet_{i}_weld", body1=hand, body2=body, active=False,
+            magnet.weld = arena.equality.add(
+                "weld", name=f"magnet_{i}_weld", body1=hand, body2=magnet.frame, active=False,
                 relpose=[*pos, *quat], solref=[0.02, 1.0],
             )
 
+    def randomized(self, start: np.ndarray, offsets: Callable[[int], np.ndarray]) -> "PickingLayout":
+        """Each block (with its magnet) moves on its own, the place point by half as much.
+
+        Raises:
+            InvalidLayoutError: the hand does not fit down onto one magnet beside the
+                other block (:meth:`hand_fits`).
+        """
+        new = replace(self, start=tuple(start), magnets=shifted(self.magnets, offsets(2)),
+                      place=tuple(np.asarray(self.place, float) + offsets(1)[0] / 2))
+        if not new.hand_fits():
+            raise InvalidLayoutError("the hand does not fit between the blocks")
+        return new
+
+    def hand_fits(self) -> bool:
+        """Can the hand come down on each magnet without landing on the other block?
+
+        With the tool pointing down the hand is 0.2 m wide along base y and 0.044 m along
+        x, so the blocks' centres must be at least :data:`HAND_CLEAR_X` apart in x or
+        :data:`HAND_CLEAR_Y` in y (hand half-size + block half-size + 1 cm), as a person
+        setting up the scene would leave room for the gripper.
+        """
+        (x0, y0, _), (x1, y1, _) = self.frame.to_base(np.asarray(self.magnets, float))
+        return abs(x1 - x0) >= HAND_CLEAR_X or abs(y1 - y0) >= HAND_CLEAR_Y
+
     def monitor(self, scene: "Scene") -> "PickingMonitor":
-        return PickingMonitor(scene)
+        return PickingMonitor(scene, [p for p in scene.props if isinstance(p, Magnet)])
+
+
+class Block(Prop):
+    """A block standing on the table, its top at ``top`` (base frame)."""
+
+    def _build(self, top: Vec3, table: float) -> None:
+        x, y, z = top
+        h = z - table
+        self.geom = self.mjcf_model.worldbody.add(
+            "geom", name="block", type="box", size=[BLOCK_HALF, BLOCK_HALF, h / 2],
+            pos=[x, y, table + h / 2], rgba=[0.78, 0.78, 0.74, 1.0], contype=1, conaffinity=3,
+        )
+
+
+class Magnet(Prop):
+    """A free magnet disc; its capture margin is the geom's ``margin``/``gap``.
+
+    Attributes:
+        geom: the disc; ``weld`` the hand weld added by :meth:`PickingLayout.connect`.
+    """
+
+    def __init__(self, name: str, pos: Vec3, radius: float, rgba: Sequence[float]):
+        super().__init__(name, pos=pos, free=True, radius=radius, rgba=rgba)
+        self.weld: mjcf.Element | None = None
+
+    def _build(self, radius: float, rgba: Sequence[float]) -> None:
+        self.geom = self.mjcf_model.worldbody.add(
+            "geom", name="magnet", type="cylinder", size=[radius, MAGNET_THICKNESS / 2],
+            mass=0.02, rgba=list(rgba), contype=1, conaffinity=3,
+            margin=CAPTURE_RANGE, gap=CAPTURE_RANGE, friction=[0.9, 0.01, 0.001],
+        )
 
 
 class PickingMonitor(TaskMonitor):
     """Captures magnets on touch and checks they are lifted (see module doc)."""
 
-    def __init__(self, scene: "Scene"):
-        m = scene.model
+    def __init__(self, scene: "Scene", magnets: Sequence[Magnet]):
+        m, bind = scene.model, scene.physics.bind
         self.scene = scene
-        self.magnet_geoms = [m.geom(f"magnet_{i}").id for i in range(2)]
-        self.magnet_bodies = [m.body(f"magnet_{i}").id for i in range(2)]
-        self.welds = [m.equality(f"magnet_{i}_weld").id for i in range(2)]
+        self.magnet_geoms = [int(bind(g.geom).element_id) for g in magnets]
+        self.magnet_bodies = [int(bind(g.frame).element_id) for g in magnets]
+        self.welds = [int(bind(g.weld).element_id) for g in magnets]
         self.hand_geoms = set(int(g) for g in scene.index.hand_geoms)
         self.held: list[bool] = [False, False]
         self.capture_time: list[float | None] = [None, None]

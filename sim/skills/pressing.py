@@ -22,19 +22,19 @@ travel at the end of the rollout.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
 import numpy as np
 from dm_control import mjcf
 
-from sim.exceptions import InvalidLayoutError
+from sim.exceptions import InvalidInputError, InvalidLayoutError
 from sim.frames import TaskFrame
-from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
+from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, shifted, vec3
+from sim.skills.props import Prop
 from sim.trajectory import validate_trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.robot import Robot
     from sim.scene import Scene
 
 PEG_RADIUS = 0.012
@@ -54,8 +54,12 @@ class PressingLayout(SkillLayout):
     """Pressing scene: ``start`` and the two pegs' pressed-in top centres (skill frame, m)."""
 
     skill: ClassVar[str] = "pressing"
+    description: ClassVar[str] = "push two pegs down into their holes, one after the other"
     frame: ClassVar[TaskFrame] = TaskFrame(np.pi / 2, (0.35, 0.10, 0.10), "object frame of the pegged base")
     n_via: ClassVar[int] = 1
+    #: The first press at node 45 of 100; near the RAIL recordings' 7.7 s.
+    contact_phases: ClassVar[tuple[float, ...]] = (45 / 99,)
+    demo_duration: ClassVar[float] = 7.7
 
     start: Vec3 = (0.0, -0.25, 0.30)
     pegs: tuple[Vec3, Vec3] = ((-0.03, -0.06, 0.0), (0.025, -0.03, -0.01))
@@ -122,47 +126,78 @@ class PressingLayout(SkillLayout):
             first = int(np.argmin(X[: high[-1], 2]))
         return cls(start=tuple(X[0]), pegs=(tuple(X[first]), tuple(X[-1])))
 
-    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
-        table = self.table_z()
-        top = self.base_top
-        pegs = np.asarray(self.pegs)
+    def props(self) -> list["PegBoard"]:
+        return [PegBoard(self)]
+
+    def randomized(self, start: np.ndarray, offsets: Callable[[int], np.ndarray]) -> "PressingLayout":
+        """The pegged base moves as a whole (both pegs by one offset)."""
+        return replace(self, start=tuple(start), pegs=shifted(self.pegs, np.repeat(offsets(1), 2, 0)))
+
+    @classmethod
+    def infer_via_nodes(cls, mean: np.ndarray) -> list[int]:
+        """The node where the first press bottoms out: the lowest node before the mean
+        path last rose :data:`PRESS_SEPARATION` above its end."""
+        high = np.nonzero(mean[:, 2] >= mean[-1, 2] + PRESS_SEPARATION)[0]
+        if len(high) == 0 or high[-1] < 1:
+            raise InvalidInputError(
+                "the pressing demonstrations do not show two presses: their mean path never rises "
+                f"{PRESS_SEPARATION} m above its end between them"
+            )
+        return [int(np.argmin(mean[: high[-1], 2]))]
+
+    def monitor(self, scene: "Scene") -> "PressingMonitor":
+        (board,) = scene.props
+        return PressingMonitor(scene, board, self.travel)
+
+
+class PegBoard(Prop):
+    """The pegged base with its two holes, and a peg on a slide joint in each."""
+
+    def __init__(self, layout: PressingLayout):
+        super().__init__("pegboard", layout=layout)
+
+    def _build(self, layout: PressingLayout) -> None:
+        root = self.mjcf_model
+        table = layout.table_z()
+        top = layout.base_top
+        pegs = np.asarray(layout.pegs)
         centre = pegs[:, :2].mean(axis=0)
         half = np.abs(pegs[:, :2] - centre).max(axis=0) + 0.05
-        frame = self.frame
+        frame = layout.frame
         base_pos = frame.to_base([centre[0], centre[1], (top + table) / 2])
-        base = arena.worldbody.add("body", name="press_base", pos=base_pos.tolist(), quat=frame.quat.tolist())
+        base = root.worldbody.add("body", name="press_base", pos=base_pos.tolist(), quat=frame.quat.tolist())
         base.add("geom", name="press_base", type="box", size=[half[0], half[1], (top - table) / 2],
                  rgba=[0.35, 0.38, 0.42, 1.0], contype=1, conaffinity=3)
-        for i, (x, y, z) in enumerate(self.pegs):
+        self.pegs: list[mjcf.Element] = []
+        self.slides: list[mjcf.Element] = []
+        for i, (x, y, z) in enumerate(layout.pegs):
             hole = frame.to_base([x, y, top + 0.0005]) - base_pos
             hole_local = frame.rotation.T @ hole
             base.add("geom", name=f"hole_{i}", type="cylinder", size=[PEG_RADIUS + 0.004, 0.0006],
                      pos=hole_local.tolist(), rgba=[0.05, 0.05, 0.05, 1.0], contype=0, conaffinity=0)
             length = (z - top) + PEG_EMBED
-            start_top = z + self.travel
-            peg = arena.worldbody.add("body", name=f"peg_{i}", pos=frame.to_base([x, y, start_top - length / 2]).tolist(),
-                                      quat=frame.quat.tolist(), gravcomp=1.0)
+            start_top = z + layout.travel
+            peg = root.worldbody.add("body", name=f"peg_{i}", pos=frame.to_base([x, y, start_top - length / 2]).tolist(),
+                                     quat=frame.quat.tolist(), gravcomp=1.0)
             # gravcomp: the pegs sit in a friction fit; MuJoCo's soft dry friction would
             # otherwise let them creep down under their own weight.
-            peg.add("joint", name=f"peg_{i}_slide", type="slide", axis=[0, 0, 1], range=[-self.travel, 0.0],
-                    frictionloss=PEG_FRICTION, damping=PEG_DAMPING, armature=0.01)
+            slide = peg.add("joint", name=f"peg_{i}_slide", type="slide", axis=[0, 0, 1], range=[-layout.travel, 0.0],
+                            frictionloss=PEG_FRICTION, damping=PEG_DAMPING, armature=0.01)
             peg.add("geom", name=f"peg_{i}", type="cylinder", size=[PEG_RADIUS, length / 2], mass=0.03,
                     rgba=[0.95, 0.55, 0.1, 1.0], contype=1, conaffinity=3, friction=[0.8, 0.01, 0.001])
-            arena.contact.add("exclude", body1=base, body2=peg)
-        arena.contact.add("exclude", body1=arena.worldbody.find("body", "peg_0"),
-                          body2=arena.worldbody.find("body", "peg_1"))
-
-    def monitor(self, scene: "Scene") -> "PressingMonitor":
-        return PressingMonitor(scene, self.travel)
+            root.contact.add("exclude", body1=base, body2=peg)
+            self.pegs.append(peg)
+            self.slides.append(slide)
+        root.contact.add("exclude", body1=self.pegs[0], body2=self.pegs[1])
+        self.base = base
 
 
 class PressingMonitor(TaskMonitor):
-    """Reads how far each peg has been pushed in."""
+    """Reads how far each peg has been pushed in (its slide joint, through ``physics.bind``)."""
 
-    def __init__(self, scene: "Scene", travel: float):
-        m = scene.model
+    def __init__(self, scene: "Scene", board: PegBoard, travel: float):
         self.scene, self.travel = scene, travel
-        self.qadr = [int(m.jnt_qposadr[m.joint(f"peg_{i}_slide").id]) for i in range(2)]
+        self.qadr = [int(scene.physics.bind(j).qposadr) for j in board.slides]
 
     def result(self) -> tuple[bool, dict[str, Any]]:
         d = self.scene.data

@@ -26,19 +26,18 @@ point rules out. :meth:`PushingLayout.behind_node` finds the node of a recorded 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
 import numpy as np
-from dm_control import mjcf
 
-from sim.exceptions import InvalidLayoutError
+from sim.exceptions import InvalidInputError, InvalidLayoutError
 from sim.frames import TaskFrame
 from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
+from sim.skills.props import Prop
 from sim.trajectory import validate_trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.robot import Robot
     from sim.scene import Scene
 
 #: Lid back face beyond the tool centre when shut (m), about the fingertips' half-width.
@@ -62,8 +61,12 @@ class PushingLayout(SkillLayout):
     """Pushing scene: ``start``, ``push_end`` (the goal) and the lid's opening ``lid_travel``."""
 
     skill: ClassVar[str] = "pushing"
+    description: ClassVar[str] = "slide a box's lid shut"
     frame: ClassVar[TaskFrame] = TaskFrame(-np.pi / 2, (0.60, 0.35, 0.12), "object frame of the box")
     n_via: ClassVar[int] = 1
+    #: Down behind the lid at node 64 of 100; near the RAIL recordings' 5.4 s.
+    contact_phases: ClassVar[tuple[float, ...]] = (64 / 99,)
+    demo_duration: ClassVar[float] = 5.4
 
     start: Vec3 = (0.05, -0.40, 0.20)
     push_end: Vec3 = (0.0, -0.095, -0.04)
@@ -141,38 +144,63 @@ class PushingLayout(SkillLayout):
             )
         return cls(start=tuple(X[0]), push_end=tuple(end), lid_travel=travel)
 
-    def add_props(self, arena: mjcf.RootElement, robot: "Robot") -> None:
-        frame = self.frame
-        table = self.table_z()
-        x = self.push_end[0]
-        back = self.lid_back_closed
-        box_top = self.lid_top - LID_THICKNESS
+    def props(self) -> list["SlidingLidBox"]:
+        return [SlidingLidBox(self)]
+
+    def randomized(self, start: np.ndarray, offsets: Callable[[int], np.ndarray]) -> "PushingLayout":
+        """The box moves (the lid's shut position with it)."""
+        return replace(self, start=tuple(start), push_end=tuple(np.asarray(self.push_end) + offsets(1)[0]))
+
+    @classmethod
+    def infer_via_nodes(cls, mean: np.ndarray) -> list[int]:
+        """The node where the mean path has come down behind the lid (:meth:`behind_node`)."""
+        try:
+            return [cls.behind_node(mean)]
+        except InvalidLayoutError as exc:
+            raise InvalidInputError(f"the pushing demonstrations do not show a push: {exc}") from exc
+
+    def monitor(self, scene: "Scene") -> "PushingMonitor":
+        (box,) = scene.props
+        return PushingMonitor(scene, box, self.lid_travel)
+
+
+class SlidingLidBox(Prop):
+    """A box with a lid on a slide joint, open by the layout's ``lid_travel``."""
+
+    def __init__(self, layout: PushingLayout):
+        super().__init__("box", layout=layout)
+
+    def _build(self, layout: PushingLayout) -> None:
+        root = self.mjcf_model
+        frame = layout.frame
+        table = layout.table_z()
+        x = layout.push_end[0]
+        back = layout.lid_back_closed
+        box_top = layout.lid_top - LID_THICKNESS
         box_c = [x, back + BOX_LENGTH / 2, (box_top + table) / 2]
-        box = arena.worldbody.add("body", name="box", pos=frame.to_base(box_c).tolist(), quat=frame.quat.tolist())
+        box = root.worldbody.add("body", name="box", pos=frame.to_base(box_c).tolist(), quat=frame.quat.tolist())
         box.add("geom", name="box", type="box", size=[LID_HALF_WIDTH, BOX_LENGTH / 2, (box_top - table) / 2],
                 rgba=[0.55, 0.42, 0.30, 1.0], contype=1, conaffinity=3)
-        lid_c = [x, back - self.lid_travel + BOX_LENGTH / 2, box_top + LID_THICKNESS / 2]
-        lid = arena.worldbody.add("body", name="lid", pos=frame.to_base(lid_c).tolist(), quat=frame.quat.tolist())
-        lid.add("joint", name="lid_slide", type="slide", axis=[0, 1, 0], range=[0.0, self.lid_travel],
-                frictionloss=LID_FRICTION, damping=LID_DAMPING, armature=0.05)
-        lid.add("geom", name="lid", type="box", size=[LID_HALF_WIDTH, BOX_LENGTH / 2, LID_THICKNESS / 2],
-                mass=0.3, rgba=[0.25, 0.45, 0.65, 1.0], contype=1, conaffinity=3, friction=[0.8, 0.01, 0.001])
+        lid_c = [x, back - layout.lid_travel + BOX_LENGTH / 2, box_top + LID_THICKNESS / 2]
+        lid = root.worldbody.add("body", name="lid", pos=frame.to_base(lid_c).tolist(), quat=frame.quat.tolist())
+        self.slide = lid.add("joint", name="lid_slide", type="slide", axis=[0, 1, 0], range=[0.0, layout.lid_travel],
+                             frictionloss=LID_FRICTION, damping=LID_DAMPING, armature=0.05)
+        self.lid = lid.add("geom", name="lid", type="box", size=[LID_HALF_WIDTH, BOX_LENGTH / 2, LID_THICKNESS / 2],
+                           mass=0.3, rgba=[0.25, 0.45, 0.65, 1.0], contype=1, conaffinity=3,
+                           friction=[0.8, 0.01, 0.001])
         lid.add("geom", name="lid_handle", type="box", size=[0.02, 0.008, 0.004],
                 pos=[0, -BOX_LENGTH / 2 + 0.02, LID_THICKNESS / 2 + 0.004], rgba=[0.1, 0.1, 0.1, 1.0],
                 contype=0, conaffinity=0, mass=0.001)
-        arena.contact.add("exclude", body1=box, body2=lid)
-
-    def monitor(self, scene: "Scene") -> "PushingMonitor":
-        return PushingMonitor(scene, self.lid_travel)
+        root.contact.add("exclude", body1=box, body2=lid)
+        self.box = box
 
 
 class PushingMonitor(TaskMonitor):
-    """Reads how far the lid is from shut."""
+    """Reads how far the lid is from shut (its slide joint, through ``physics.bind``)."""
 
-    def __init__(self, scene: "Scene", travel: float):
-        m = scene.model
+    def __init__(self, scene: "Scene", box: SlidingLidBox, travel: float):
         self.scene, self.travel = scene, travel
-        self.qadr = int(m.jnt_qposadr[m.joint("lid_slide").id])
+        self.qadr = int(scene.physics.bind(box.slide).qposadr)
 
     def result(self) -> tuple[bool, dict[str, Any]]:
         q = float(self.scene.data.qpos[self.qadr])
