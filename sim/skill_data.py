@@ -137,7 +137,7 @@ def load_demonstrations(skill: str, path: str | Path | None = None) -> Demonstra
         via = infer_via_nodes(skill, D)
     if any(not 0 < v < N_NODES - 1 for v in via):
         raise InvalidInputError(f"{file}: via nodes {via} must lie strictly inside [0, {N_NODES - 1}]")
-    expected = len(cls().via_points())
+    expected = cls.n_via
     if len(via) != expected:
         raise InvalidInputError(f"{file}: {skill} needs {expected} via node(s), the file gives {via}")
     if path is None:

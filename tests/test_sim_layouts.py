@@ -100,12 +100,17 @@ def test_rail_data_lands_in_the_workspace(sim_rail_demos):
 def test_layouts_inferred_from_rail_trajectories(sim_rail_demos):
     X = sim_rail_demos["picking"][0][0]
     picking = PickingLayout.from_trajectory(X, [31, 64])
+    # plumbing: the magnets are read off the via nodes, the place off the last node
     np.testing.assert_allclose(picking.via_points(), X[[31, 64]])
     np.testing.assert_allclose(picking.goal, X[-1])
+    # independent: where the RAIL picking recordings put the magnets (sim.skills.picking's doc)
+    np.testing.assert_allclose(picking.via_points(), [[0.74, -0.04, 0.16], [0.62, 0.08, 0.08]], atol=0.015)
 
     X = sim_rail_demos["pressing"][0][0]
     pressing = PressingLayout.from_trajectory(X)
     np.testing.assert_allclose(pressing.goal, X[-1])
+    # independent: the RAIL pegs (sim.skills.pressing's doc), found without a via node
+    np.testing.assert_allclose(pressing.pegs, [[-0.03, -0.06, 0.0], [0.02, -0.03, -0.01]], atol=0.015)
     first = pressing.via_points()[0]
     assert 40 <= int(np.argmin(np.linalg.norm(X - first, axis=1))) <= 65  # the first press, mid-path
     assert abs(first[2] - X[:70, 2].min()) < 1e-9

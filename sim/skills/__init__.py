@@ -1,12 +1,19 @@
 """The robot skills: one class a skill, registered in :mod:`sim.skills.registry`.
 
 =========  ===========================  ==============================================
-skill      layout                       task frame in the Panda base frame
+skill      class                        task frame in the Panda base frame
 =========  ===========================  ==============================================
 picking    :class:`PickingLayout`       the base frame itself
 pressing   :class:`PressingLayout`      see :mod:`sim.skills.pressing`
 pushing    :class:`PushingLayout`       see :mod:`sim.skills.pushing`
 =========  ===========================  ==============================================
+
+Everything a skill knows is on its class (:class:`~sim.skills.base.SkillLayout` lists
+the members); its props are :class:`~sim.skills.props.Prop` objects that own their MJCF.
+A new skill is one file ``sim/skills/NAME.py`` and one
+:func:`sim.skills.registry.register` call (the built-in skills' call is below);
+:func:`registry.names`, :func:`registry.descriptions` and
+:func:`registry.default_via_nodes` give a command line its choices and help.
 
 Example (a scene from explicit prop positions, and what a reproduction must hit)::
 
