@@ -180,8 +180,12 @@ def test_a_skill_without_a_via_node_rule_says_so_instead_of_borrowing_another(to
 def test_registry_refuses_unknown_and_clashing_names(toy_skill):
     with pytest.raises(UnknownSkillError, match="choose from picking, pressing, pushing, touching"):
         registry.get("juggling")
-    with pytest.raises(ValueError, match="already registered"):
+    with pytest.raises(InvalidInputError, match="already registered"):
         registry.register(type("Other", (toy_skill,), {}))
+    with pytest.raises(InvalidInputError, match="Half does not define from_trajectory, goal, keypoints, monitor, props"):
+        registry.register(type("Half", (toy_skill.__mro__[1],), {"skill": "half"}))
+    with pytest.raises(InvalidInputError, match="SkillLayout subclass"):
+        registry.register(object)
     assert registry.default_via_nodes("picking") == [31, 64]  # the paper's picking nodes
     assert registry.default_via_nodes("pressing") is None and registry.default_via_nodes("pushing") is None
 

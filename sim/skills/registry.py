@@ -17,32 +17,40 @@ and one call, ``registry.register(WipingLayout)``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, TypeVar
+import inspect
+from typing import TypeVar
 
-from sim.exceptions import UnknownSkillError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from sim.skills.base import SkillLayout
+from sim.exceptions import InvalidInputError, UnknownSkillError
+from sim.skills.base import SkillLayout
 
 __all__ = ["SKILLS", "register", "unregister", "get", "names", "descriptions", "default_via_nodes"]
 
 #: Skill name -> skill class, in registration order. Read it through the functions below.
-SKILLS: dict[str, "type[SkillLayout]"] = {}
+SKILLS: dict[str, type[SkillLayout]] = {}
 
-S = TypeVar("S", bound="type[SkillLayout]")
+S = TypeVar("S", bound=type[SkillLayout])
 
 
 def register(cls: S, *, replace: bool = False) -> S:
     """Add the skill class ``cls`` under ``cls.skill``; returns ``cls`` (usable as a decorator).
 
     Raises:
-        ValueError: ``cls.skill`` is not a non-empty name, or is taken and ``replace`` is false.
+        InvalidInputError (a ``ValueError``): ``cls`` is not a concrete
+            :class:`SkillLayout` subclass (the message names the missing methods),
+            ``cls.skill`` is not a non-empty name without commas, or the name is taken by
+            another class and ``replace`` is false.
     """
+    if not (isinstance(cls, type) and issubclass(cls, SkillLayout)):
+        raise InvalidInputError(f"a skill must be a SkillLayout subclass, got {cls!r}")
+    if inspect.isabstract(cls):
+        missing = ", ".join(sorted(cls.__abstractmethods__))
+        raise InvalidInputError(f"skill class {cls.__name__} does not define {missing}")
     name = getattr(cls, "skill", None)
     if not isinstance(name, str) or not name or "," in name:
-        raise ValueError(f"{cls!r} needs a class attribute skill: a non-empty name without commas")
+        raise InvalidInputError(f"{cls!r} needs a class attribute skill: a non-empty name without commas")
     if name in SKILLS and SKILLS[name] is not cls and not replace:
-        raise ValueError(f"a skill named {name!r} is already registered ({SKILLS[name].__name__})")
+        raise InvalidInputError(f"a skill named {name!r} is already registered ({SKILLS[name].__name__}); "
+                                "pick another name or pass replace=True")
     SKILLS[name] = cls
     return cls
 
@@ -53,7 +61,7 @@ def unregister(name: str) -> None:
     del SKILLS[name]
 
 
-def get(name: str) -> "type[SkillLayout]":
+def get(name: str) -> type[SkillLayout]:
     """The class of skill ``name``, or :class:`UnknownSkillError` listing the registered skills."""
     try:
         return SKILLS[name]
