@@ -19,13 +19,24 @@ from mccb.exceptions import (
     InfeasibleProblemError,
     InvalidInputError,
     MCCBError,
+    MissingDependencyError,
     ModelFileError,
     NotFittedError,
 )
 from mccb.model import MCCB, PRESETS
 from mccb.preprocessing import preprocess
 
-__version__ = "0.1.0"
+def _version() -> str:
+    # One version string: pyproject.toml's, read from the installed metadata.
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mccb")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
+
+
+__version__ = _version()
 
 __all__ = [
     "MCCB",
@@ -44,4 +55,5 @@ __all__ = [
     "NotFittedError",
     "InfeasibleProblemError",
     "ModelFileError",
+    "MissingDependencyError",
 ]

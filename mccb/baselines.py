@@ -59,11 +59,8 @@ from typing import Any, Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from movement_primitives.dmp import DMP as _DMP
-from movement_primitives.promp import ProMP
-
 from mccb.constraints import PointConstraints
-from mccb.exceptions import InvalidInputError, NotFittedError
+from mccb.exceptions import InvalidInputError, NotFittedError, require
 from mccb.model import check_demonstrations
 
 __all__ = ["ProMPBaseline", "DMPBaseline", "constraint_error"]
@@ -234,6 +231,7 @@ class ProMPBaseline:
         arr = _check_demos(D)
         N, T, n = arr.shape
         times = self._times(T)
+        ProMP = require("movement_primitives.promp", "eval", "the ProMP baseline").ProMP
         promp = ProMP(n_dims=n, n_weights_per_dim=K)
         # ProMP._rbfs_1d_sequence normalises the time array in place: pass copies.
         W = np.stack([promp.weights(times.copy(), arr[i]) for i in range(N)])
@@ -357,6 +355,7 @@ class DMPBaseline:
         arr = _check_demos(D)
         _, T, n = arr.shape
         mean_demo = arr.mean(axis=0)
+        _DMP = require("movement_primitives.dmp", "eval", "the DMP baseline").DMP
         dmp = _DMP(
             n_dims=n,
             execution_time=1.0,

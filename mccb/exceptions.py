@@ -1,7 +1,9 @@
 """Exception types raised by :mod:`mccb`.
 
-Every error caused by the caller's input is a :class:`InvalidInputError`, which
-is also a :class:`ValueError`, so ``except ValueError`` keeps working for users
+Every error raised on purpose -- by the core and by the simulator (``sim.exceptions``
+derives from this tree) -- is a :class:`MCCBError`; the command line maps that tree to
+exit code 2. Every error caused by the caller's input is a :class:`InvalidInputError`,
+which is also a :class:`ValueError`, so ``except ValueError`` keeps working for users
 who do not want to depend on the mccb types.
 """
 
@@ -26,3 +28,23 @@ class InfeasibleProblemError(MCCBError, ValueError):
 
 class ModelFileError(MCCBError, ValueError):
     """A saved model file is missing, corrupt, truncated or not an mccb model."""
+
+
+class MissingDependencyError(MCCBError, ImportError):
+    """An optional dependency is not installed; the message names the extra that brings it."""
+
+
+def require(module: str, extra: str, purpose: str):
+    """Import ``module``, or raise :class:`MissingDependencyError` naming ``pip install "mccb[extra]"``.
+
+    >>> require("json", "eval", "tests").__name__
+    'json'
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise MissingDependencyError(
+            f"{purpose} needs {module.split('.')[0]} ({exc}); install the extra: pip install \"mccb[{extra}]\""
+        ) from None

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from mccb.cli import main as mccb_main
 from mccb.evaluation.report import TABLES_BEGIN, TABLES_END
+from readme_splice import update
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "evaluation"
@@ -41,16 +42,6 @@ def tables_of(summary_md: str) -> str:
     return f"{block}\n\n{wall}"
 
 
-def splice(text: str, protocol: str, block: str) -> str:
-    """Replace what lies between the README markers of ``protocol`` with ``block``."""
-    begin, end = f"<!-- results:{protocol}:begin -->", f"<!-- results:{protocol}:end -->"
-    if begin not in text or end not in text:
-        raise SystemExit(f"make_results: README.md lacks the markers {begin} ... {end}")
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    return f"{head}{begin}\n{block}\n{end}{tail}"
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rail-dir", default=None, help="folder of the RAIL .mat files")
@@ -58,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     extra = (["--rail-dir", args.rail_dir] if args.rail_dir else []) + (
         ["--workers", args.workers] if args.workers else [])
-    readme = README.read_text(encoding="utf-8")
+    blocks = {}
     with tempfile.TemporaryDirectory() as tmp:
         for protocol in PROTOCOLS:
             out = Path(tmp) / protocol
@@ -74,9 +65,9 @@ def main(argv: list[str] | None = None) -> int:
                     shutil.copy2(path, target / path.name)
                     if path.suffix == ".png" and path.stat().st_size > MAX_PNG_BYTES:
                         print(f"make_results: warning: {path.name} is {path.stat().st_size} bytes", file=sys.stderr)
-            readme = splice(readme, protocol, tables_of((out / "summary.md").read_text(encoding="utf-8")))
+            blocks[f"results:{protocol}"] = tables_of((out / "summary.md").read_text(encoding="utf-8"))
             print(f"make_results: wrote {target.relative_to(ROOT)}/")
-    README.write_text(readme, encoding="utf-8")
+    update(README, blocks)
     print("make_results: updated the tables in README.md")
     return 0
 

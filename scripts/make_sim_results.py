@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -27,51 +27,49 @@ import imageio.v3 as iio
 import numpy as np
 
 from mccb.cli import main as mccb_main
+from readme_splice import update
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "sim"
 README = ROOT / "README.md"
 
 
-def splice(text: str, key: str, block: str) -> str:
-    begin, end = f"<!-- sim:{key}:begin -->", f"<!-- sim:{key}:end -->"
-    pattern = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"README.md has no {begin} ... {end} markers")
-    return pattern.sub(lambda _m: f"{begin}\n{block.strip()}\n{end}", text)
-
-
-def main() -> None:
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rail-dir", default=None)
     parser.add_argument("--scenes", type=int, default=10)
     args = parser.parse_args()
     DOCS.mkdir(parents=True, exist_ok=True)
-    readme = README.read_text()
+    blocks = {}
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
-        assert mccb_main(["run", "picking", "--out", str(run_dir)]) == 0
+        rc = mccb_main(["run", "picking", "--out", str(run_dir)])
+        if rc != 0:
+            return rc
         report = json.loads((run_dir / "report.json").read_text())
         frames = iio.imread(run_dir / "scene_00.mp4")
         t_pick = report["scenes"][0]["report"]["via_points"][1]["time_s"]
         k = min(len(frames) - 1, int(round(t_pick * 30)) + 8)
         iio.imwrite(DOCS / "picking_frame.png", np.ascontiguousarray(frames[k]), optimize=True)
-        readme = splice(readme, "run", f"`mccb run picking`: success rate {report['success_rate']:.0%} over "
-                                       f"{report['n_scenes']} new scenes, {report['timings_s']['total']:.1f} s.")
+        blocks["sim:run"] = (f"`mccb run picking`: success rate {report['success_rate']:.0%} over "
+                             f"{report['n_scenes']} new scenes, {report['timings_s']['total']:.1f} s.")
         for source in ("embedded", "rail"):
             out = Path(tmp) / source
             argv = ["benchmark", "sim", "--scenes", str(args.scenes), "--source", source, "--out", str(out)]
             if args.rail_dir and source == "rail":
                 argv += ["--rail-dir", args.rail_dir]
-            assert mccb_main(argv) == 0
+            rc = mccb_main(argv)
+            if rc != 0:
+                return rc
             dest = DOCS / source
             dest.mkdir(exist_ok=True)
             for name in ("benchmark.md", "benchmark.csv"):
                 shutil.copy(out / name, dest / name)
-            readme = splice(readme, source, (out / "benchmark.md").read_text())
-    README.write_text(readme)
+            blocks[f"sim:{source}"] = (out / "benchmark.md").read_text()
+    update(README, blocks)
     print(f"wrote {DOCS} and the README's sim tables")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -1,19 +1,24 @@
 """Exception types raised by :mod:`sim`.
 
-Every error caused by the caller's input (a trajectory, a via node, a skill or camera
-name, a robot model file) subclasses :class:`ValueError`, so ``except ValueError`` works
+One tree with the core's: :class:`SimError` derives from :class:`mccb.MCCBError` and
+:class:`InvalidInputError` from :class:`mccb.InvalidInputError`. Every error caused by
+the caller's input (a trajectory, a via node, a skill or camera name, a robot model
+file) subclasses :class:`ValueError`, so ``except ValueError`` works
 for users who do not want to depend on these types, and the command line maps them to
 exit code 2.
 """
 
 from __future__ import annotations
 
+from mccb.exceptions import InvalidInputError as _CoreInvalidInputError
+from mccb.exceptions import MCCBError
 
-class SimError(Exception):
-    """Base class for every exception raised on purpose by :mod:`sim`."""
+
+class SimError(MCCBError):
+    """Base class for every exception raised on purpose by :mod:`sim` (a :class:`mccb.MCCBError`)."""
 
 
-class InvalidInputError(SimError, ValueError):
+class InvalidInputError(SimError, _CoreInvalidInputError):
     """The caller passed data or parameters that cannot be used as given."""
 
 

@@ -123,29 +123,47 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     data = load_demonstrations(skill, demos)  # validates the skill and the file first
-    out = prepare_output(Path(out) if out is not None else Path("runs") / skill, force,
-                         ["report.json", "skill.npz"])
-    for old in out.glob("scene_*.mp4"):
-        old.unlink()
+    from mccb.output import RunFolder
+
+    filmed = [k for k in range(n_scenes) if video == "all" or (video == "first" and k == 0)]
+    planned = ["report.json", "skill.npz", *(f"scene_{k:02d}.mp4" for k in filmed)]
+    # Output safety (issue 9): locked, an earlier run replaced only with force and only its files,
+    # this run's files removed again if it fails or is interrupted; the report is written last.
+    with RunFolder(Path(out) if out is not None else Path("runs") / skill, force, planned=planned,
+                   command="mccb run", inputs=[] if demos is None else [demos]) as folder:
+        report = _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say, bar,
+                         t_start)
+    return RunResult(report=report, out=folder.out)
+
+
+def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say, bar, t_start):
+    out = folder.out
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
     model = learn_skill(data)
-    model.save(out / "skill.npz")
+    with folder.file("skill.npz") as tmp:
+        model.save(tmp)
     t_learned = time.perf_counter()
     layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
 
     from sim.api import track
 
-    scenes, t_reproduce, t_sim = [], 0.0, 0.0
+    scenes, videos, t_reproduce, t_sim = [], [], 0.0, 0.0
     pbar = bar(n_scenes) if bar is not None else None
     for k, layout in enumerate(layouts):
         t0 = time.perf_counter()
         X, bounded = reproduce_in_scene(model, layout, data.via_nodes)
         t1 = time.perf_counter()
         film = video == "all" or (video == "first" and k == 0)
-        path = out / f"scene_{k:02d}.mp4" if film else None
-        result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, video=path,
-                       camera=camera)
+        if film:
+            name = f"scene_{k:02d}.mp4"
+            with folder.file(name) as tmp:
+                result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, video=tmp,
+                               camera=camera)
+            result.report["video"] = str(out / name)
+            videos.append(name)
+        else:
+            result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, camera=camera)
         t_reproduce += t1 - t0
         t_sim += time.perf_counter() - t1
         scenes.append({"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
@@ -154,6 +172,7 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
             pbar.update(1)
     if pbar is not None:
         pbar.close()
+
     vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
     report = {
         "schema": RUN_SCHEMA,
@@ -168,13 +187,13 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         "success_rate": float(np.mean([s["report"]["success"] for s in scenes])),
         "via_hit_rate": float(np.mean(vias)) if vias else None,
         "scenes": scenes,
-        "videos": sorted(p.name for p in out.glob("scene_*.mp4")),
+        "videos": sorted(videos),
         "timings_s": {"load": round(t_loaded - t_start, 3), "learn": round(t_learned - t_loaded, 3),
                       "reproduce": round(t_reproduce, 3), "simulate": round(t_sim, 3),
                       "total": round(time.perf_counter() - t_start, 3)},
     }
-    (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
-    return RunResult(report=report, out=out)
+    folder.write_text("report.json", json.dumps(report, indent=1) + "\n")
+    return report
 
 
 def summary_table(report: dict[str, Any]) -> str:

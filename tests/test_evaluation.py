@@ -53,7 +53,7 @@ def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_writes_every_file(small_run: Path) -> None:
-    names = {p.name for p in small_run.iterdir()}
+    names = {p.name for p in small_run.iterdir() if p.name != ".mccb-manifest.json"}
     assert names == {"summary.csv", "per_demo.csv", "weights.csv", "summary.md",
                      "lasa_boxplots.png", "lasa_qualitative.png"}
     for png in ("lasa_boxplots.png", "lasa_qualitative.png"):

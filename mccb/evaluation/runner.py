@@ -17,7 +17,6 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from typing import Iterable, Sequence
 
 from threadpoolctl import threadpool_limits
-from tqdm import tqdm
 
 from mccb.datasets import lasa_names
 from mccb.evaluation.protocol import DATASETS, METHODS, SkillResult, SkillTask, run_skill, skills_of
@@ -91,6 +90,9 @@ def run_tasks(tasks: Sequence[SkillTask], workers: int | None = None, progress: 
     workers = default_workers() if workers is None else int(workers)
     if workers < 1:
         raise InvalidInputError(f"workers must be at least 1, got {workers}")
+    from mccb.exceptions import require
+
+    tqdm = require("tqdm", "eval", "mccb evaluate's progress bar").tqdm
     bar = tqdm(total=len(tasks), desc="mccb evaluate", unit="skill", file=sys.stderr, disable=not progress,
                dynamic_ncols=True)
     try:
@@ -106,7 +108,7 @@ def run_tasks(tasks: Sequence[SkillTask], workers: int | None = None, progress: 
         bar.close()
 
 
-def _run_parallel(tasks: Sequence[SkillTask], workers: int, bar: tqdm) -> list[SkillResult]:
+def _run_parallel(tasks: Sequence[SkillTask], workers: int, bar) -> list[SkillResult]:
     results: list[SkillResult | None] = [None] * len(tasks)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures: dict[Future[SkillResult], int] = {pool.submit(_run_one, t): i for i, t in enumerate(tasks)}

@@ -1,0 +1,66 @@
+"""The simulator's commands, contributed to ``mccb`` through the ``mccb.commands`` entry points.
+
+``sim.track`` (:mod:`~sim.commands.track`), ``sim.demonstrate``
+(:mod:`~sim.commands.demonstrate`), ``run`` (:mod:`~sim.commands.run`) and
+``benchmark.sim`` (:mod:`~sim.commands.benchmark`): each module has ``HELP``,
+``add_arguments`` and ``run``, and imports MuJoCo only once it is chosen. Skill
+names, defaults and help come from the registry :data:`sim.skills.SKILLS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, Callable
+
+from sim.exceptions import SimError
+
+__all__ = ["import_simulator", "skill_names", "skill_type", "add_skill", "progress_bar"]
+
+
+def import_simulator():
+    """Import the MuJoCo side, turning a missing extra or a broken environment into a :class:`SimError`."""
+    try:
+        from sim import api, scene, skills
+    except ModuleNotFoundError as exc:
+        raise SimError(f"the simulator needs {exc.name or exc}; install the extra: pip install \"mccb[sim]\"") \
+            from None
+    except (ImportError, RuntimeError, AttributeError, OSError) as exc:  # e.g. a MUJOCO_GL without its library
+        raise SimError(f"cannot load MuJoCo / dm_control / mink ({type(exc).__name__}: {exc}); check MUJOCO_GL "
+                       "(egl, or osmesa with libOSMesa installed)") from None
+    return api, scene, skills
+
+
+def skill_names() -> list[str]:
+    """The registered skills, in registry order."""
+    return list(import_simulator()[2].SKILLS)
+
+
+def skill_type(text: str) -> str:
+    """An argparse ``type=`` accepting a registered skill."""
+    names = skill_names()
+    if text not in names:
+        raise argparse.ArgumentTypeError(f"unknown skill {text!r}; choose from {', '.join(names)}")
+    return text
+
+
+def add_skill(parser: argparse.ArgumentParser, *flags: str, **kwargs) -> None:
+    """The skill argument (positional ``SKILL`` or ``--skill``), choices from the registry."""
+    names = skill_names()
+    parser.add_argument(*(flags or ("skill",)), type=skill_type, metavar="SKILL",
+                        help="one of: " + ", ".join(names), **kwargs)
+
+
+def progress_bar(desc: str, unit: str = "scene") -> Callable[[int], Any]:
+    """``bar(total)`` -> a tqdm bar on stderr."""
+    from tqdm import tqdm
+
+    return lambda total: tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
+
+
+def check_camera(camera: str) -> None:
+    cameras = import_simulator()[1].CAMERAS
+    if camera not in cameras:
+        from sim.exceptions import UnknownCameraError
+
+        raise UnknownCameraError(f"unknown camera {camera!r}; choose from {', '.join(cameras)}")

@@ -1,0 +1,60 @@
+"""``mccb benchmark sim``: success rate of every method on every skill in K new scenes."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from mccb.commands import options
+from sim.commands import import_simulator, skill_names
+
+HELP = "success rate of every method on every skill in K new scenes"
+DESCRIPTION = ("For each skill and method (the five MCCB weightings, ProMP, DMP) learn from the demonstrations, "
+               "reproduce in K new scenes, track in MuJoCo, and tabulate task success and via-point hits "
+               "(benchmark.csv, benchmark.md in --out).")
+FILES = ("benchmark.csv", "benchmark.md")
+
+
+def _methods() -> list[str]:
+    from sim.benchmark import METHODS
+
+    return list(METHODS)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    import_simulator()
+    options.add_list(p, "--skills", skill_names(), "skill")
+    options.add_list(p, "--methods", _methods(), "method")
+    p.add_argument("--scenes", type=options.positive_int, default=10, metavar="K",
+                   help="new scenes per skill (default 10)")
+    options.add_seed(p, help="seed of the scenes (default 0)")
+    p.add_argument("--source", choices=("embedded", "rail"), default="embedded",
+                   help="demonstrations: the embedded ones, or the RAIL recordings (see --rail-dir)")
+    options.add_rail_dir(p)
+    options.add_workers(p, default=2, unit="(skill, method) pair")
+    options.add_out(p, help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from mccb.cli import echo
+    from mccb.output import RunFolder
+    from sim.benchmark import benchmark, markdown_table, validate, write_tables
+
+    workers = options.cap_workers(args.workers, len(args.skills) * len(args.methods))
+    validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers)
+    with RunFolder(args.out, args.force, planned=FILES, command="mccb benchmark sim") as out:
+        t0 = time.perf_counter()
+        with tqdm(total=len(args.skills) * len(args.methods), desc="benchmark", unit="method", file=sys.stderr,
+                  leave=False) as bar:
+            rows = benchmark(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
+                             source=args.source, rail_dir=args.rail_dir, workers=workers,
+                             on_done=lambda r: bar.update(1))
+        wall = time.perf_counter() - t0
+        with out.staging() as staging:
+            write_tables(rows, staging, wall)
+    echo(markdown_table(rows))
+    echo(f"wall time {wall:.1f} s; wrote {out.path('benchmark.csv')} and {out.path('benchmark.md')}")
+    return 0

@@ -1,0 +1,54 @@
+"""``mccb run SKILL``: the main job (demonstrations -> learned skill -> new scenes -> validation).
+
+Writes ``skill.npz``, the videos and, last, ``report.json`` into ``--out`` (a
+:class:`mccb.output.RunFolder`: locked while the run writes, an earlier run replaced
+only with ``--force`` and only its own files, this run's files removed again if it
+fails or is interrupted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mccb.commands import options
+from mccb.output import check_input_file
+from sim.commands import add_skill, check_camera, import_simulator, progress_bar
+
+HELP = "demonstrate, learn, reproduce and validate a skill in the sim"
+DESCRIPTION = ("The main job: take demonstrations of SKILL (the embedded ones by default), learn it with MCCB, "
+               "reproduce it in K new randomised scenes, track each with the Panda in MuJoCo, and write "
+               "report.json, skill.npz and a video into --out. Exit 0 when the job ran (its report gives the "
+               "success rate), 2 for bad input, 130 when interrupted.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_skill(p)
+    p.add_argument("--demos", default=None, metavar="FILE",
+                   help="demonstrations to learn from: RAIL .mat (e.g. ../shared/data/rail/subject_5_picking.mat) "
+                        "or .npz (default: the embedded demonstrations)")
+    p.add_argument("--scenes", type=options.positive_int, default=10, metavar="K", help="new scenes (default 10)")
+    options.add_seed(p, help="seed of the new scenes (default 0)")
+    options.add_out(p, required=False, help="output folder (default runs/SKILL)")
+    p.add_argument("--video", choices=("first", "all", "none"), default="first",
+                   help="which scenes to film (default: the first)")
+    p.add_argument("--camera", default="front", help="video camera: front, side or top")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mccb.cli import echo
+
+    import_simulator()
+    check_camera(args.camera)
+    if args.demos is not None:
+        check_input_file(args.demos, "--demos")
+    from sim.pipeline import run_skill, summary_table
+
+    result = run_skill(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
+                       video=args.video, force=args.force, camera=args.camera,
+                       progress=lambda m: print(m, file=sys.stderr), bar=progress_bar(f"{args.skill}: scenes"))
+    echo(summary_table(result.report))
+    files = ["report.json", "skill.npz", *result.report["videos"]]
+    echo(f"wrote {', '.join(str(Path(result.out) / f) for f in files)}")
+    return 0

@@ -1,0 +1,165 @@
+"""``mccb sim track TRAJ.npy --skill SKILL``: track a trajectory with the Panda and validate it.
+
+Exit 0 the task succeeded; 1 the rollout ran and the task failed (the report says why);
+2 bad input or environment (unreadable, NaN or ill-shaped trajectory, via node out of
+range, unknown skill or camera, bad robot file, an output path that cannot be written,
+a rollout too long to fit in memory, no OpenGL for ``--video``).
+
+``--report`` and ``--video`` are checked before the rollout starts (folder exists and is
+writable, not a folder, not an input, an existing file only with ``--force``) and written
+under temporary names, renamed when complete: the video first, the report last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from mccb.commands import options
+from mccb.output import atomic_path, check_input_file, check_output_file, write_text
+from sim.commands import add_skill, check_camera, import_simulator
+from sim.exceptions import InvalidInputError
+
+HELP = "track a (T, 3) trajectory in a skill's scene and validate it"
+DESCRIPTION = ("Track TRAJ.npy, a (T, 3) tool-centre trajectory in the skill's frame (metres), with the Panda in "
+               "the skill's scene (props laid out from the trajectory), then report via points and task success. "
+               "Exit 0 success, 1 task failed, 2 bad input.")
+
+#: Memory a rollout keeps per control step: times, targets, planned joints and velocities,
+#: reference and achieved tool positions and joints (31 float64), with headroom for the
+#: report's time series.
+BYTES_PER_CONTROL_STEP = 8 * 48
+#: Fraction of the available memory a rollout may plan to use.
+MEMORY_FRACTION = 0.5
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("trajectory", metavar="TRAJ.npy", help="NumPy .npy file holding a (T, 3) array")
+    add_skill(p, "--skill", required=True)
+    options.add_via_nodes(p, help="via node indices (picking: the two magnets, e.g. 31,64)")
+    p.add_argument("--duration", type=options.positive_float, default=None, metavar="S",
+                   help="seconds to traverse the trajectory (default: from its length at 0.12 m/s)")
+    p.add_argument("--video", default=None, metavar="OUT.mp4", help="write an MP4 of the rollout")
+    p.add_argument("--report", default=None, metavar="OUT.json", help="write the JSON report")
+    p.add_argument("--force", action="store_true", help="replace an existing --report or --video file")
+    p.add_argument("--camera", default="front", metavar="NAME", help="video camera: front, side or top")
+    p.add_argument("--robot-xml", default=None, metavar="PATH",
+                   help="Panda MJCF to use instead of the embedded model (e.g. Menagerie's panda.xml)")
+    p.add_argument("--via-tolerance", type=options.positive_float, default=0.01, metavar="M",
+                   help="via point hit tolerance in metres (default 0.01)")
+    p.add_argument("--fps", type=options.positive_int, default=30, help="video frames per second (default 30)")
+    p.add_argument("--width", type=options.positive_int, default=640, help="video width in pixels (default 640)")
+    p.add_argument("--height", type=options.positive_int, default=480, help="video height in pixels (default 480)")
+
+
+def load_trajectory(path: str) -> np.ndarray:
+    """The ``(T, 3)`` array of a ``.npy`` file, with a message that says what is wrong with the file."""
+    p = check_input_file(path, "trajectory file")
+    with open(p, "rb") as fh:
+        head = fh.read(6)
+    if head.startswith(b"PK"):  # a zip: .npz
+        raise InvalidInputError(f"{path!r} holds several arrays (.npz); give a .npy with one (T, 3) array")
+    if not head.startswith(b"\x93NUMPY"):
+        raise InvalidInputError(f"{path!r} is not a NumPy .npy file (it does not start with the .npy header); "
+                                "save the trajectory with numpy.save")
+    try:
+        X = np.load(p, allow_pickle=False)
+    except ValueError as exc:
+        if "allow_pickle" in str(exc):
+            raise InvalidInputError(f"{path!r} holds Python objects, not a numeric (T, 3) array") from None
+        raise InvalidInputError(f"cannot read {path!r} as a .npy array: {exc}") from None
+    except (OSError, EOFError) as exc:
+        raise InvalidInputError(f"cannot read {path!r} as a .npy array (truncated or corrupt): {exc}") from None
+    return X
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation (``MemAvailable``), or the physical memory."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def check_memory(duration: float) -> None:
+    """Refuse a rollout whose arrays cannot fit in memory, before it starts."""
+    from sim.tracker import TrackerConfig
+
+    cfg = TrackerConfig()
+    steps = (duration + cfg.settle_time) / cfg.control_dt
+    need = steps * BYTES_PER_CONTROL_STEP
+    limit = MEMORY_FRACTION * available_memory()
+    if need > limit:
+        raise InvalidInputError(
+            f"--duration {duration:g} s needs about {need / 1e9:.3g} GB ({steps:.3g} control steps at "
+            f"{1 / cfg.control_dt:g} Hz x {BYTES_PER_CONTROL_STEP} bytes), more than the limit of "
+            f"{limit / 1e9:.3g} GB (half the available memory); give a shorter --duration")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mccb.cli import echo
+
+    api, _, _ = import_simulator()
+    if args.robot_xml is None and (args.video is not None or args.camera != "front"):
+        check_camera(args.camera)
+    if args.robot_xml is not None:
+        check_input_file(args.robot_xml, "--robot-xml")
+    X = load_trajectory(args.trajectory)
+    inputs = [args.trajectory, args.robot_xml]
+    video = report = None
+    if args.video is not None:
+        video = check_output_file(args.video, "--video", force=args.force, suffixes=(".mp4",), inputs=inputs)
+    if args.report is not None:
+        report = check_output_file(args.report, "--report", force=args.force, inputs=[*inputs, args.video])
+    if args.duration is not None:
+        check_memory(args.duration)
+    elif np.ndim(X) == 2 and np.shape(X)[1:] == (3,) and np.all(np.isfinite(X)) and len(X) >= 2:
+        from sim.trajectory import default_duration
+
+        check_memory(default_duration(np.asarray(X, float)))
+
+    with contextlib.ExitStack() as stack:
+        video_tmp = stack.enter_context(atomic_path(video)) if video is not None else None
+        result = api.track(
+            X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=video_tmp,
+            report=None, camera=args.camera, robot_xml=args.robot_xml, via_tolerance=args.via_tolerance,
+            fps=args.fps, width=args.width, height=args.height,
+        )
+        rep = result.report
+        if video is not None:
+            rep["video"] = str(args.video)
+    # the video is in place; the report comes last
+    if report is not None:
+        write_text(report, json.dumps(rep, indent=2) + "\n")
+    _print_summary(rep, args, echo)
+    return 0 if rep["success"] else 1
+
+
+def _print_summary(rep: dict, args: argparse.Namespace, echo) -> None:
+    lines = [f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}",
+             f"  task: {json.dumps(rep['task'])}"]
+    for v in rep["via_points"]:
+        lines.append(f"  via node {v['node']}: closest {v['min_distance_m']:.4f} m -> "
+                     f"{'hit' if v['hit'] else 'MISSED'}")
+    goal = rep["goal_error_m"]
+    lines.append(f"  goal error {'n/a' if goal is None else f'{goal:.4f} m'}, tracking RMSE "
+                 f"{rep['tracking_rmse_m']:.4f} m, max joint limit violation "
+                 f"{rep['max_joint_limit_violation']:.4f} rad")
+    if rep["unreachable_nodes"]:
+        lines.append(f"  unreachable nodes: {rep['unreachable_nodes']}")
+    if rep["physics_warnings"] or rep["unstable"]:
+        lines.append(f"  physics warnings: {rep['physics_warnings']} unstable={rep['unstable']}")
+    if args.report:
+        lines.append(f"  report: {args.report}")
+    if args.video:
+        lines.append(f"  video: {args.video}")
+    echo("\n".join(lines))
