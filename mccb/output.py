@@ -79,8 +79,17 @@ def _tmp_name(path: Path) -> Path:
     # Same folder (so the rename is atomic), hidden, and the suffix kept: writers such as
     # imageio or numpy pick the format from it (``.scene_00.mp4`` -> ``.scene_00.tmp-123-ab.mp4``).
     fd, name = tempfile.mkstemp(prefix=f".{path.stem}.tmp-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; the final file gets the usual mode
+    finally:
+        os.close(fd)
     return Path(name)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 @contextlib.contextmanager
@@ -226,6 +235,7 @@ class RunFolder:
         self.written: list[str] = []
         self._lock_fh = None
         self._created = False
+        self._owns_manifest = False  # the folder's manifest is this run's (not an earlier run's)
 
     # -- entering ---------------------------------------------------------------------------
     def __enter__(self) -> "RunFolder":
@@ -364,6 +374,7 @@ class RunFolder:
         data = {"schema": MANIFEST_SCHEMA, "command": self.command, "complete": complete,
                 "files": sorted(self.written)}
         write_text(self.out / MANIFEST, json.dumps(data, indent=1) + "\n")
+        self._owns_manifest = True
 
     # -- leaving ----------------------------------------------------------------------------
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -377,8 +388,9 @@ class RunFolder:
                         with contextlib.suppress(OSError):
                             (self.out / name).unlink()
                     self.written.clear()
-                    with contextlib.suppress(OSError):
-                        (self.out / MANIFEST).unlink()
+                    if self._owns_manifest:
+                        with contextlib.suppress(OSError):
+                            (self.out / MANIFEST).unlink()
                 else:
                     self._write_manifest(complete=True)
         finally:

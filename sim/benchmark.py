@@ -112,12 +112,27 @@ def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = ME
             if on_done:
                 on_done(row)
     else:
-        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
+        # Ctrl-C (exit 130): the workers ignore SIGINT, so only this process reports it, and
+        # they are stopped at once instead of finishing their tasks.
+        pool = ProcessPoolExecutor(max_workers=min(int(workers), len(tasks)), initializer=_ignore_sigint)
+        try:
             for t, row in zip(tasks, pool.map(_run_task, tasks)):
                 rows[t[:2]] = row
                 if on_done:
                     on_done(row)
+        except BaseException:
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     return [rows[t[:2]] for t in tasks]
+
+
+def _ignore_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:

@@ -137,7 +137,6 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
 
 
 def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say, bar, t_start):
-    out = folder.out
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
     model = learn_skill(data)
@@ -146,10 +145,21 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
     t_learned = time.perf_counter()
     layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
 
+    pbar = bar(n_scenes) if bar is not None else None
+    try:
+        return _scenes(folder, skill, data, model, layouts, n_scenes, seed, video, camera, prop_range,
+                       start_range, pbar, t_start, t_loaded, t_learned)
+    finally:  # also on an error or Ctrl-C, so the error line starts on a clean line
+        if pbar is not None:
+            pbar.close()
+
+
+def _scenes(folder, skill, data, model, layouts, n_scenes, seed, video, camera, prop_range, start_range, pbar,
+            t_start, t_loaded, t_learned):
     from sim.api import track
 
+    out = folder.out
     scenes, videos, t_reproduce, t_sim = [], [], 0.0, 0.0
-    pbar = bar(n_scenes) if bar is not None else None
     for k, layout in enumerate(layouts):
         t0 = time.perf_counter()
         X, bounded = reproduce_in_scene(model, layout, data.via_nodes)
@@ -170,8 +180,6 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
                        "report": result.report})
         if pbar is not None:
             pbar.update(1)
-    if pbar is not None:
-        pbar.close()
 
     vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
     report = {

@@ -81,13 +81,13 @@ def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | N
         try:
             with np.load(path, allow_pickle=False) as f:
                 pos, times = f["positions"], f["times"]
-                via = [int(v) for v in f["via_nodes"]] if "via_nodes" in f.files else None
+                via_raw = f["via_nodes"] if "via_nodes" in f.files else None
         except (OSError, ValueError, KeyError) as exc:
             raise InvalidInputError(f"{path} is not a demonstrations .npz (positions, times): {exc}") from exc
         if pos.ndim != 3 or times.shape != pos.shape[:2]:
             raise InvalidInputError(f"{path}: positions must be (N, T, 3) and times (N, T); got {pos.shape}, "
                                     f"{times.shape}")
-        return list(pos), list(times), via
+        return list(pos), list(times), None if via_raw is None else _whole_nodes(via_raw, path)
     from mccb.datasets import load_rail
 
     positions, times = load_rail(path, return_time=True)
@@ -96,11 +96,19 @@ def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | N
         from scipy.io import loadmat
 
         m = loadmat(path, variable_names=["via_nodes"])
-        if "via_nodes" in m:
-            via = [int(v) for v in np.ravel(m["via_nodes"])]
     except Exception:  # noqa: BLE001 - the optional entry; load_rail already validated the file
-        via = None
+        m = {}
+    if "via_nodes" in m:
+        via = _whole_nodes(m["via_nodes"], path)
     return positions, times, via
+
+
+def _whole_nodes(values, path: Path) -> list[int]:
+    """Via nodes stored in a file: whole numbers, never silently truncated (31.7 is not node 31)."""
+    v = np.ravel(np.asarray(values))
+    if v.dtype.kind not in "iuf" or not np.all(np.isfinite(v)) or np.any(v != np.round(v)):
+        raise InvalidInputError(f"{path}: via_nodes must be whole node indices, got {v.tolist()}")
+    return [int(x) for x in v]
 
 
 def infer_via_nodes(skill: str, D: np.ndarray) -> list[int]:

@@ -96,11 +96,13 @@ def test_unknown_skill_and_missing_file_exit_2(sim_picking_npy, tmp_path, capsys
     assert code == 2 and "does not exist" in err
 
 
-def test_no_opengl_for_the_video_is_a_clear_error(sim_picking_npy, tmp_path):
-    # MUJOCO_GL=glfw needs a display, which this headless run lacks; OSMesa may be absent too.
+@pytest.mark.parametrize("backend", ["glfw", "osmesa"])
+def test_no_opengl_for_the_video_is_a_clear_error(sim_picking_npy, tmp_path, backend):
+    # MUJOCO_GL=glfw needs a display, which this headless run lacks; OSMesa may be absent too
+    # (the README names it as the fallback, so a user sets MUJOCO_GL=osmesa where it is missing).
     path, _, via = sim_picking_npy
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
-    env["MUJOCO_GL"] = "glfw"
+    env["MUJOCO_GL"] = backend
     probe = subprocess.run([sys.executable, "-c", "import ctypes.util; print(ctypes.util.find_library('OSMesa'))"],
                            capture_output=True, text=True, env=env)
     proc = subprocess.run([sys.executable, "-m", "mccb.cli", "sim", "track", str(path), "--skill", "picking",
@@ -109,6 +111,10 @@ def test_no_opengl_for_the_video_is_a_clear_error(sim_picking_npy, tmp_path):
     if probe.stdout.strip() == "None":  # neither backend can start: exit 2, one clear line
         assert proc.returncode == 2
         assert "cannot start offscreen OpenGL" in proc.stderr and "Traceback" not in proc.stderr
+        # the error is the last line (glfw itself may print a GLFWError warning before it)
+        assert proc.stderr.strip().splitlines()[-1].startswith("mccb sim track: error: ")
+        assert backend != "osmesa" or proc.stderr.count("\n") == 1
+        assert not (tmp_path / "v.mp4").exists() and list(tmp_path.iterdir()) == []
     else:  # OSMesa installed: the fallback renders the video
         assert proc.returncode == 0 and (tmp_path / "v.mp4").stat().st_size > 0
 
