@@ -57,7 +57,6 @@ __all__ = [
     "check_input_file",
     "read_manifest",
     "RunFolder",
-    "prepare_output_dir",
 ]
 
 #: Name of the manifest of a run folder (JSON: ``schema``, ``command``, ``complete``, ``files``).
@@ -408,35 +407,3 @@ class RunFolder:
             return
         with contextlib.suppress(OSError):
             self.out.rmdir()  # only if empty
-
-
-def prepare_output_dir(out: str | os.PathLike, force: bool, found: Sequence[str]) -> Path:
-    """Create the folder ``out`` for a run and return it (without a manifest or lock).
-
-    Kept for callers that manage their own files; commands use :class:`RunFolder`.
-
-    >>> import tempfile, pathlib
-    >>> out = pathlib.Path(tempfile.mkdtemp()) / "results"
-    >>> prepare_output_dir(out, force=False, found=[]) == out
-    True
-
-    Raises:
-        OutputPathError: ``out`` is a file, holds an earlier run and ``force`` is
-            off, or cannot be created or written.
-    """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputPathError(f"--out {out} is a file, not a folder")
-    if found and not force:
-        shown = ", ".join(found[:4]) + (", ..." if len(found) > 4 else "")
-        raise OutputPathError(
-            f"{out} already holds an earlier run ({shown}); pass --force to replace it, or choose another --out"
-        )
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputPathError(f"cannot create the output folder {out}: {exc.strerror or exc}") from exc
-    if not os.access(out, os.W_OK):
-        raise OutputPathError(f"the output folder {out} is not writable")
-    return out
-

@@ -38,7 +38,7 @@ from sim.randomize import PROP_RANGE, START_RANGE, random_layouts
 from sim.skill_data import N_NODES, DemonstrationSet, load_demonstrations
 from sim.skills import SkillLayout
 
-__all__ = ["learn_skill", "reproduce_in_scene", "run_skill", "RunResult", "TABLE_CLEARANCE", "prepare_output"]
+__all__ = ["learn_skill", "reproduce_in_scene", "run_skill", "RunResult", "TABLE_CLEARANCE"]
 
 RUN_SCHEMA = "mccb.sim.run/1"
 #: Lowest tool-centre height above the table a reproduction may plan (m).
@@ -90,13 +90,6 @@ class RunResult:
         return float(self.report["success_rate"])
 
 
-def prepare_output(out: Path, force: bool, markers: Sequence[str]) -> Path:
-    """Create ``out``; refuse one that already holds a run (any of ``markers``) unless ``force``."""
-    from mccb.output import prepare_output_dir
-
-    return prepare_output_dir(out, force, [m for m in markers if (Path(out) / m).exists()])
-
-
 def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10, seed: int = 0,
               out: str | Path | None = None, video: str = "first", force: bool = False,
               camera: str = "front", prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
@@ -124,6 +117,9 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     t_start = time.perf_counter()
     data = load_demonstrations(skill, demos)  # validates the skill and the file first
     from mccb.output import RunFolder
+    from sim.budget import check_budget
+
+    check_budget(data.duration, n_scenes, what="--scenes" if demos is None else f"--scenes with {demos}")
 
     filmed = [k for k in range(n_scenes) if video == "all" or (video == "first" and k == 0)]
     planned = ["report.json", "skill.npz", *(f"scene_{k:02d}.mp4" for k in filmed)]

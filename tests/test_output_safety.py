@@ -175,8 +175,31 @@ def test_a_rollout_that_cannot_fit_in_memory_is_refused_up_front(picking_traj, t
     args = [a if a != "2.5" else "1e7" for a in args]
     assert main(["sim", "track", str(traj), *args, "--report", str(tmp_path / "r.json")]) == 2
     err = _one_line(capsys)
-    assert "--duration 1e+07 s needs about" in err and "GB" in err and "limit" in err
+    assert err.startswith("mccb sim track: error: --duration: 1 scene(s) of 1e+07 s need about")
+    import re
+
+    need, limit = map(float, re.findall(r"([0-9.e+]+) GB", err))
+    assert need > limit > 0 and need > 100  # 1e9 control steps cannot be a small number
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_run_with_more_scenes_than_memory_is_refused_before_learning(tmp_path, capsys):
+    assert main(["run", "pushing", "--scenes", "100000000", "--out", str(tmp_path / "r")]) == 2
+    err = _one_line(capsys)
+    assert err.startswith("mccb run: error: --scenes: 100000000 scene(s)") and "limit" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_folder_or_a_text_file_given_as_the_trajectory_is_named_as_such(tmp_path, capsys):
+    (tmp_path / "d.npy").mkdir()
+    (tmp_path / "t.npy").write_text("0.1 0.2 0.3\n")
+    assert main(["sim", "track", str(tmp_path / "d.npy"), "--skill", "picking"]) == 2
+    assert "is a folder; give a file" in _one_line(capsys)
+    assert main(["sim", "track", str(tmp_path / "t.npy"), "--skill", "picking"]) == 2
+    err = _one_line(capsys)
+    assert "is not a NumPy .npy file" in err and "pickle" not in err
+    assert main(["run", "picking", "--demos", str(tmp_path), "--out", str(tmp_path / "r")]) == 2
+    assert "--demos" in (err := _one_line(capsys)) and "is a folder" in err
 
 
 def test_demonstrate_into_a_missing_folder_is_refused(tmp_path, capsys):

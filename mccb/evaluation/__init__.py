@@ -1,6 +1,6 @@
 """Reproduce the evaluation of Sec. IV of the paper, and go past it.
 
-``mccb evaluate DATASET --out DIR`` (see :mod:`mccb.evaluation.cli`) runs the
+``mccb evaluate DATASET --out DIR`` (see :mod:`mccb.commands.evaluate`) runs the
 paper's five approaches (and a ProMP and a DMP baseline) on the LASA shapes and
 the RAIL skills, under the paper's training protocol or leave-one-out, and
 writes CSV and Markdown tables and figures.
@@ -11,7 +11,7 @@ Modules, one concept each:
 * :mod:`~mccb.evaluation.runner`: build the tasks, run them in processes;
 * :mod:`~mccb.evaluation.report`: CSV files and Markdown tables;
 * :mod:`~mccb.evaluation.plots`: box plots and qualitative figures;
-* :mod:`~mccb.evaluation.cli`: the command line.
+* :mod:`~mccb.evaluation.cli`: ``main(argv)`` for scripts; the command is :mod:`mccb.commands.evaluate`.
 
 >>> from mccb.evaluation import SkillTask, run_skill          # doctest: +SKIP
 >>> result = run_skill(SkillTask("lasa", "Sshape", "loo"))     # doctest: +SKIP

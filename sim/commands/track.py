@@ -15,8 +15,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
-from pathlib import Path
 
 import numpy as np
 
@@ -29,14 +27,6 @@ HELP = "track a (T, 3) trajectory in a skill's scene and validate it"
 DESCRIPTION = ("Track TRAJ.npy, a (T, 3) tool-centre trajectory in the skill's frame (metres), with the Panda in "
                "the skill's scene (props laid out from the trajectory), then report via points and task success. "
                "Exit 0 success, 1 task failed, 2 bad input.")
-
-#: Memory a rollout keeps per control step: times, targets, planned joints and velocities,
-#: reference and achieved tool positions and joints (31 float64), with headroom for the
-#: report's time series.
-BYTES_PER_CONTROL_STEP = 8 * 48
-#: Fraction of the available memory a rollout may plan to use.
-MEMORY_FRACTION = 0.5
-
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("trajectory", metavar="TRAJ.npy", help="NumPy .npy file holding a (T, 3) array")
@@ -78,33 +68,6 @@ def load_trajectory(path: str) -> np.ndarray:
     return X
 
 
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (``MemAvailable``), or the physical memory."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-
-
-def check_memory(duration: float) -> None:
-    """Refuse a rollout whose arrays cannot fit in memory, before it starts."""
-    from sim.tracker import TrackerConfig
-
-    cfg = TrackerConfig()
-    steps = (duration + cfg.settle_time) / cfg.control_dt
-    need = steps * BYTES_PER_CONTROL_STEP
-    limit = MEMORY_FRACTION * available_memory()
-    if need > limit:
-        raise InvalidInputError(
-            f"--duration {duration:g} s needs about {need / 1e9:.3g} GB ({steps:.3g} control steps at "
-            f"{1 / cfg.control_dt:g} Hz x {BYTES_PER_CONTROL_STEP} bytes), more than the limit of "
-            f"{limit / 1e9:.3g} GB (half the available memory); give a shorter --duration")
-
-
 def run(args: argparse.Namespace) -> int:
     from mccb.cli import echo
 
@@ -120,12 +83,14 @@ def run(args: argparse.Namespace) -> int:
         video = check_output_file(args.video, "--video", force=args.force, suffixes=(".mp4",), inputs=inputs)
     if args.report is not None:
         report = check_output_file(args.report, "--report", force=args.force, inputs=[*inputs, args.video])
+    from sim.budget import check_budget
+
     if args.duration is not None:
-        check_memory(args.duration)
+        check_budget(args.duration)
     elif np.ndim(X) == 2 and np.shape(X)[1:] == (3,) and np.all(np.isfinite(X)) and len(X) >= 2:
         from sim.trajectory import default_duration
 
-        check_memory(default_duration(np.asarray(X, float)))
+        check_budget(default_duration(np.asarray(X, float)), what="the trajectory's length at 0.12 m/s")
 
     with contextlib.ExitStack() as stack:
         video_tmp = stack.enter_context(atomic_path(video)) if video is not None else None
