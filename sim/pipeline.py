@@ -208,7 +208,7 @@ def summary_table(report: dict[str, Any]) -> str:
         hits = sum(v["hit"] for v in r["via_points"])
         goal = r["goal_error_m"]
         rows.append(f"{s['scene']:>5}  {'yes' if r['success'] else 'NO':>7}  {hits:>4}/{len(r['via_points']):<3}  "
-                    f"{(goal or 0) * 1e3:>13.1f}  {r['tracking_rmse_m'] * 1e3:>18.1f}  "
+                    f"{'n/a' if goal is None else f'{goal * 1e3:.1f}':>13}  {r['tracking_rmse_m'] * 1e3:>18.1f}  "
                     f"{'yes' if s['table_bound_used'] else 'no':>11}")
     w = report["weights"]
     rows.append(f"success rate {report['success_rate']:.0%} over {report['n_scenes']} new scenes; "

@@ -259,6 +259,18 @@ def test_non_integer_via_nodes_in_a_demonstrations_file_are_refused(tmp_path, ca
 
 # --- mccb run: the run's own files only, and nothing complete-looking after a failure -------------
 
+def test_a_run_never_writes_over_its_own_demonstrations(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    demos = out / "skill.npz"  # the user keeps demonstrations under the name the run gives its model
+    assert main(["sim", "demonstrate", "pushing", "--n-demos", "3", "--out", str(demos)]) == 0
+    before = demos.read_bytes()
+    capsys.readouterr()
+    assert main(["run", "pushing", "--demos", str(demos), "--out", str(out), "--force"]) == 2
+    assert "is an input of this run" in _one_line(capsys)
+    assert demos.read_bytes() == before and sorted(p.name for p in out.iterdir()) == ["skill.npz"]
+
+
 def test_run_keeps_the_users_videos_and_force_replaces_only_its_own(tmp_path, capsys):
     out = tmp_path / "run"
     mine = _user_files(out)
@@ -290,9 +302,22 @@ def test_a_failure_after_learning_leaves_no_half_run(tmp_path, capsys, monkeypat
 
 
 def _mccb(*args, cwd):
+    """``mccb ARGS`` in its own process group, as a terminal runs it (Ctrl-C reaches the whole group)."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     return subprocess.Popen([sys.executable, "-m", "mccb.cli", *args], cwd=cwd, env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+
+
+def _ctrl_c(proc) -> None:
+    os.killpg(proc.pid, signal.SIGINT)  # the process, its video encoder and its workers, like a terminal
+
+
+def _children(proc) -> list[str]:
+    try:
+        tasks = os.listdir(f"/proc/{proc.pid}/task")
+        return [c for t in tasks for c in Path(f"/proc/{proc.pid}/task/{t}/children").read_text().split()]
+    except OSError:
+        return []
 
 
 def _wait_for(condition, proc, timeout=240.0):
@@ -311,13 +336,39 @@ def test_ctrl_c_during_a_forced_run_exits_130_and_leaves_no_stale_report(tmp_pat
     proc = _mccb("run", "pushing", "--scenes", "3", "--out", str(out), "--force", cwd=tmp_path)
     # the first scene has started once its video is being written under a temporary name
     _wait_for(lambda: any(p.name.startswith(".scene_00.tmp-") for p in out.iterdir()), proc)
-    proc.send_signal(signal.SIGINT)
+    time.sleep(0.5)  # inside the rollout, with the encoder running
+    _ctrl_c(proc)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert stderr.strip().splitlines()[-1] == "mccb run: interrupted; the partial outputs were removed"
     assert "Traceback" not in stderr
     assert _snapshot(out) == mine  # the old report is gone with its run, the new one never written
     assert sorted(p.name for p in out.iterdir()) == sorted(mine)
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_the_benchmark_stops_its_workers_and_exits_130(tmp_path):
+    out = tmp_path / "bench"
+    mine = _user_files(out)
+    proc = _mccb("benchmark", "sim", "--skills", "pushing,pressing", "--methods", "mccb,dmp", "--scenes", "2",
+                 "--workers", "2", "--out", str(out), cwd=tmp_path)
+    _wait_for(lambda: len(_children(proc)) >= 2, proc)  # the workers are up
+    workers = _children(proc)
+    time.sleep(2.0)  # and busy
+    _ctrl_c(proc)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert stderr.strip().splitlines()[-1] == "mccb benchmark sim: interrupted; the partial outputs were removed"
+    assert sorted(p.name for p in out.iterdir()) == sorted(mine) and _snapshot(out) == mine
+    def running(pid: str) -> bool:
+        try:
+            return "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
+        except OSError:
+            return False
+
+    time.sleep(0.5)
+    assert not [w for w in workers if running(w)], "workers left running"
 
 
 @pytest.mark.slow
