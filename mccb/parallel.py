@@ -5,7 +5,9 @@
 in which they finish. Each call runs under ``threadpool_limits(1)``
 (threadpoolctl), in the workers and in-process alike, so that one worker and
 two give bit-identical numbers and two workers do not oversubscribe two cores.
-The first task to fail cancels the others and its exception is raised.
+The first task to fail cancels the others and its exception is raised. Ctrl-C
+reaches only the calling process (the workers ignore SIGINT), which stops the
+workers at once instead of letting them finish their tasks.
 
 >>> run_ordered(abs, [-3, 2, -1], workers=1)
 [3, 2, 1]
@@ -14,6 +16,7 @@ The first task to fail cancels the others and its exception is raised.
 from __future__ import annotations
 
 import os
+import signal
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Callable, Iterable, Sequence, TypeVar
 
@@ -41,6 +44,10 @@ class pinned:
     def __call__(self, task: T) -> R:
         with threadpool_limits(limits=1):
             return self.func(task)
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_ordered(
@@ -73,7 +80,8 @@ def run_ordered(
                 on_done(i, results[-1])
         return results
     out: list[R | None] = [None] * len(tasks)
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_ignore_sigint)
+    try:
         futures: dict[Future[R], int] = {pool.submit(call, t): i for i, t in enumerate(tasks)}
         pending: Iterable[Future[R]] = set(futures)
         while pending:
@@ -81,11 +89,16 @@ def run_ordered(
             for fut in done:
                 exc = fut.exception()
                 if exc is not None:
-                    for other in pending:
-                        other.cancel()
                     raise exc
                 i = futures[fut]
                 out[i] = fut.result()
                 if on_done is not None:
                     on_done(i, out[i])  # type: ignore[arg-type]
+    except BaseException:
+        # A failed task or Ctrl-C: stop the other workers now, not after their tasks.
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return out  # type: ignore[return-value]
