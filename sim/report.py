@@ -1,15 +1,19 @@
 """The validation report of a tracked rollout (a JSON-ready dict).
 
-Schema ``mccb.sim.report/1`` (lengths in metres, angles in radians, times in seconds;
+Schema ``mccb.sim.report/2`` (lengths in metres, angles in radians, times in seconds;
 points in the **skill frame** unless the key says ``_base``):
 
 =============================  ==========================================================
 key                            meaning
 =============================  ==========================================================
-``schema``                     ``"mccb.sim.report/1"``
+``schema``                     ``"mccb.sim.report/2"`` (``/1`` had no ``checks``, and its
+                               ``success`` was the task predicate and stability alone)
 ``skill``                      ``"picking"``, ``"pressing"`` or ``"pushing"``
-``success``                    the skill's task predicate held and the physics stayed
-                               stable (see ``task``)
+``success``                    every check in ``checks`` passed
+``checks``                     list of ``{name, value, limit, passed}``, see
+                               :mod:`sim.verdict` (names) and :mod:`sim.limits` (limits)
+``limits``                     the :class:`~sim.limits.Limits` used, as a dict
+``task_success``               the skill's task predicate held (see ``task``)
 ``task``                       the predicate's own figures (per skill: magnets captured
                                and lifted; pegs' pressed fractions; lid's gap to closed)
 ``via_points``                 list of ``{node, target, min_distance_m, hit, time_s,
@@ -24,6 +28,8 @@ key                            meaning
                                position (same instant)
 ``max_tracking_error_m``       largest such error
 ``max_joint_limit_violation``  largest excursion of an arm joint beyond its limits (rad)
+``max_joint_velocity_ratio``   largest arm joint speed over Franka's velocity limit
+``prop_end_stops``             prop joint name -> largest excursion past its end stop (m)
 ``unreachable_nodes``          nodes the arm's kinematics cannot reach (the IK reference
                                misses them by more than ``reach_tolerance_m``)
 ``contacts``                   ``{hand_table, arm_table, hand_props, arm_props}`` each
@@ -34,6 +40,7 @@ key                            meaning
 ``n_nodes``, ``control_dt_s``  trajectory nodes; control period
 ``layout``                     the scene's layout (skill frame, prop positions)
 ``robot_model``                path of the robot MJCF used
+``robot``                      name of the robot adapter used (:mod:`sim.robots`)
 ``video``                      path of the rendered video, or ``null``
 ``video_frames``               frames in the video (one per ``1/fps`` s simulated), or
                                ``null``
@@ -46,11 +53,13 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from sim.limits import DEFAULT_LIMITS, Limits
 from sim.skills.base import SkillLayout
 from sim.trajectory import TimedTrajectory
 from sim.tracker import Rollout
+from sim.verdict import evaluate
 
-SCHEMA = "mccb.sim.report/1"
+SCHEMA = "mccb.sim.report/2"
 #: Half-width of a via point's time window: at least this many seconds ...
 VIA_WINDOW_MIN_S = 0.25
 #: ... and at least this many node spacings.
@@ -61,6 +70,7 @@ REQUIRED_KEYS = (
     "goal_error_m", "start_error_m", "tracking_rmse_m", "max_tracking_error_m",
     "max_joint_limit_violation", "unreachable_nodes", "contacts", "physics_warnings", "unstable",
     "duration_s", "n_nodes", "control_dt_s", "layout", "robot_model", "video", "video_frames",
+    "checks", "limits", "task_success", "max_joint_velocity_ratio", "prop_end_stops", "robot",
 )
 
 
@@ -108,8 +118,14 @@ def build_report(*, layout: SkillLayout, trajectory_skill: np.ndarray, trajector
                  rollout: Rollout, task_success: bool, task_figures: dict[str, Any],
                  via_nodes: Sequence[int], via_targets: np.ndarray, via_tolerance: float,
                  reach_tolerance: float, control_dt: float, robot_model: str,
-                 video: str | None = None) -> dict[str, Any]:
-    """Assemble the report dict (see the module doc for the schema)."""
+                 video: str | None = None, limits: Limits | None = None,
+                 robot: str = "embedded") -> dict[str, Any]:
+    """Assemble the report dict (see the module doc for the schema).
+
+    ``limits`` (default :data:`~sim.limits.DEFAULT_LIMITS` with ``via_tolerance``) sets
+    the checks' thresholds; ``via_tolerance`` is the via hit tolerance of ``via_points``.
+    """
+    limits = (limits or DEFAULT_LIMITS).replace(via_tolerance_m=via_tolerance)
     vias = via_point_checks(rollout, trajectory, layout, via_nodes, via_targets, via_tolerance)
     active = rollout.times <= trajectory.duration + 1e-9
     err = np.linalg.norm(rollout.achieved[active] - rollout.planned[active], axis=1)
@@ -120,10 +136,13 @@ def build_report(*, layout: SkillLayout, trajectory_skill: np.ndarray, trajector
     final = rollout.achieved[-1]
     goal_error = float(np.linalg.norm(final - goal_b)) if np.all(np.isfinite(final)) else None
     start_error = float(np.linalg.norm(rollout.achieved[0] - start_b))
-    return {
+    rep = {
         "schema": SCHEMA,
         "skill": layout.skill,
-        "success": bool(task_success and not rollout.unstable),
+        "success": False,
+        "checks": [],
+        "limits": limits.to_dict(),
+        "task_success": bool(task_success),
         "task": task_figures,
         "via_points": vias,
         "via_tolerance_m": via_tolerance,
@@ -133,6 +152,8 @@ def build_report(*, layout: SkillLayout, trajectory_skill: np.ndarray, trajector
         "tracking_rmse_m": round(rmse, 6),
         "max_tracking_error_m": round(float(np.nanmax(err)), 6) if finite.any() else None,
         "max_joint_limit_violation": round(rollout.max_joint_limit_violation(), 6),
+        "max_joint_velocity_ratio": round(rollout.max_velocity_ratio(), 6),
+        "prop_end_stops": dict(rollout.prop_end_stops),
         "unreachable_nodes": unreachable_nodes(rollout, trajectory, reach_tolerance),
         "reach_tolerance_m": reach_tolerance,
         "contacts": rollout.contacts,
@@ -143,5 +164,9 @@ def build_report(*, layout: SkillLayout, trajectory_skill: np.ndarray, trajector
         "control_dt_s": control_dt,
         "layout": layout.to_dict(),
         "robot_model": robot_model,
+        "robot": robot,
         "video": video,
     }
+    rep["checks"] = evaluate(rep, limits)
+    rep["success"] = all(c["passed"] for c in rep["checks"])
+    return rep

@@ -187,9 +187,10 @@ class Scene:
     """
 
     def __init__(self, layout: "SkillLayout | None" = None, robot_xml: str | Path | None = None,
-                 timestep: float = 0.002, robot: Robot | None = None):
+                 timestep: float = 0.002, robot: "Robot | str | Path | None" = None):
         self.layout = layout
-        self.robot = robot if robot is not None else load_robot(robot_xml)
+        # robot: a loaded Robot, or anything sim.robots.resolve_robot takes (name, path, adapter)
+        self.robot = robot if isinstance(robot, Robot) else load_robot(robot if robot is not None else robot_xml)
         self.mjcf_model = build_arena(self.robot, timestep=timestep)
         if layout is not None:
             layout.add_props(self.mjcf_model, self.robot)

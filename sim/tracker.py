@@ -109,6 +109,19 @@ class Rollout:
     warnings: dict[str, int] = field(default_factory=dict)
     unstable: bool = False
     contacts: dict[str, dict] = field(default_factory=dict)
+    #: Arm joint velocities (rad/s), one row per tick, and Franka's limits (7,).
+    qd: np.ndarray | None = None
+    velocity_limits: np.ndarray | None = None
+    #: Limited joints of the props (e.g. a peg's slide): name -> largest excursion past its
+    #: range (m or rad, >= 0) over the rollout.
+    prop_end_stops: dict[str, float] = field(default_factory=dict)
+
+    def max_velocity_ratio(self) -> float:
+        """Largest ``|qd_i| / qd_max_i`` of an arm joint over the rollout (1 = at the limit)."""
+        if self.qd is None or self.velocity_limits is None or not len(self.qd):
+            return 0.0
+        ratio = np.abs(self.qd) / np.asarray(self.velocity_limits)[None, :]
+        return float(np.nanmax(ratio)) if np.isfinite(ratio).any() else float("inf")
 
     def max_joint_limit_violation(self) -> float:
         """Largest excursion (rad) of an arm joint beyond its limits over the rollout."""
@@ -165,7 +178,7 @@ class Tracker:
             raise ValueError("control_dt must be a whole multiple of the physics timestep")
         self.n_sub = int(round(n_sub))
         # A kinematic copy of robot + table for IK, so props never enter the IK problem.
-        self.ik_scene = Scene(None, robot_xml=scene.robot.source, timestep=scene.model.opt.timestep)
+        self.ik_scene = Scene(None, robot=scene.robot.reload(), timestep=scene.model.opt.timestep)
         m = self.ik_scene.model
         self.configuration = mink.Configuration(m)
         idx = self.ik_scene.index
@@ -270,7 +283,10 @@ class Tracker:
             times=plan.times, planned=plan.target, achieved=np.full((n, 3), np.nan),
             reference_tcp=plan.tcp, q=np.full((n, 7), np.nan), q_ref=plan.q,
             duration=trajectory.duration, start_error=plan.start_error, joint_ranges=idx.joint_ranges,
+            qd=np.zeros((n, 7)), velocity_limits=np.asarray(scene.robot.spec.velocity_limits, float),
         )
+        stops = self._prop_end_stops()
+        stop_max = np.zeros(len(stops))
         watches = self._contact_watches()
         rollout.achieved[0] = d.site_xpos[idx.tcp_site]
         rollout.q[0] = d.qpos[idx.qpos_adr]
@@ -290,6 +306,10 @@ class Tracker:
                 rollout.unstable = True
             rollout.achieved[k] = d.site_xpos[idx.tcp_site]
             rollout.q[k] = d.qpos[idx.qpos_adr]
+            rollout.qd[k] = d.qvel[idx.dof_adr]
+            if len(stops):
+                qs = d.qpos[stops[:, 0].astype(int)]
+                stop_max = np.maximum(stop_max, np.maximum(qs - stops[:, 2], stops[:, 1] - qs))
             for w in watches:
                 w.update(m, d, t)
             if monitor is not None:
@@ -298,7 +318,22 @@ class Tracker:
                 on_tick(k, t, rollout)
         rollout.warnings = {_WARNINGS[i]: int(d.warning[i].number) for i in _WARNINGS if d.warning[i].number > 0}
         rollout.contacts = {w.name: w.summary(cfg.control_dt) for w in watches}
+        names = [m.joint(int(j)).name for j in self._prop_joint_ids()]
+        rollout.prop_end_stops = {nm: round(max(0.0, float(v)), 6) for nm, v in zip(names, stop_max)}
         return rollout
+
+    def _prop_joint_ids(self) -> list[int]:
+        """Limited slide/hinge joints outside the robot (props' end stops)."""
+        m = self.scene.model
+        robot_bodies = {int(m.jnt_bodyid[j]) for j in range(m.njnt) if m.joint(j).name.startswith("panda/")}
+        return [j for j in range(m.njnt) if m.jnt_limited[j] and int(m.jnt_bodyid[j]) not in robot_bodies
+                and not m.joint(j).name.startswith("panda/")
+                and m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE)]
+
+    def _prop_end_stops(self) -> np.ndarray:
+        m = self.scene.model
+        ids = self._prop_joint_ids()
+        return np.array([[m.jnt_qposadr[j], m.jnt_range[j, 0], m.jnt_range[j, 1]] for j in ids]).reshape(-1, 3)
 
     def _contact_watches(self) -> list[_ContactWatch]:
         m, idx = self.scene.model, self.scene.index

@@ -1,0 +1,114 @@
+"""The limits of the verdict: what "safe to try on the real arm" means, in numbers.
+
+:class:`Limits` is a small frozen dataclass; every field is one check's threshold (see
+:mod:`sim.verdict`). Change them from Python (``sim.track(..., limits=Limits(...))`` or
+``dataclasses.replace(DEFAULT_LIMITS, max_contact_force_n=40)``) or from the command
+line (``--limits FILE.json`` holding a JSON object of the fields to change, and
+``--via-tolerance M``).
+
+Why each default:
+
+``via_tolerance_m = 0.01``
+    A via point is a prop the tool must touch (a magnet, a peg, the lid's edge); 1 cm is
+    about the tool's own half-width (the fingertip pads are 21 mm wide), beyond which the
+    tool misses the prop on the real arm.
+``goal_tolerance_m = 0.01``
+    Same reason for the goal (the place pad, the second peg, the closed lid).
+``max_unreachable_nodes = 0``
+    A node the arm's kinematics cannot reach (the tool-down IK reference misses it by
+    more than the tracker's ``reach_tolerance``, 1 cm) is a plan the arm cannot follow.
+``max_tracking_error_m = 0.03``
+    Largest distance between achieved and commanded tool position at the same instant.
+    The servos lag a moving reference by a few mm and contacts (a peg's friction, the
+    lid) push the tool by up to ~2 cm; 3 cm is more than a follow-able plan ever shows
+    and far less than the 0.1-0.3 m of a plan through the table or out of reach.
+``max_contact_force_n = 60``
+    Largest normal force of a single contact between the robot and a prop or the table.
+    Pressing a peg against its friction (3 N) and damping, or closing the lid, takes up to
+    ~35 N in the sim; libfranka's default collision thresholds (20-40 N in the examples,
+    up to 100 N configurable) stop the real arm somewhere above that, and an arm driven
+    into the table or a prop reaches hundreds of newtons.
+``joint_limit_tolerance_rad = 0.001``
+    Largest excursion of an arm joint past its position range. MuJoCo's joint limits are
+    soft: a joint resting against its limit sinks in by ~1e-5 rad; 1 mrad means the arm
+    was driven into the stop, which the real arm refuses with a reflex error.
+``max_velocity_ratio = 1.0``
+    Largest arm joint speed as a fraction of Franka's datasheet limit (2.175 rad/s for
+    joints 1-4, 2.61 rad/s for 5-7): above 1 the real controller aborts.
+``end_stop_tolerance_m = 0.002``
+    Largest excursion of a prop's joint (a peg's slide, the lid's slide) past its end stop.
+    A peg pressed fully home sinks ~0.1 mm into its soft stop under the tool; 2 mm means it
+    was rammed into the stop (the real peg or its base would break).
+``max_physics_warnings = 0``
+    Any MuJoCo warning (contact buffer full, bad acceleration, ...) or a diverged state
+    means the numbers above cannot be trusted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sim.exceptions import InvalidInputError
+
+
+class InvalidLimitsError(InvalidInputError):
+    """A limits object or file has an unknown field or a value that is not a valid threshold."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Thresholds of the verdict's checks (SI units); see the module doc for why each default."""
+
+    via_tolerance_m: float = 0.01
+    goal_tolerance_m: float = 0.01
+    max_unreachable_nodes: int = 0
+    max_tracking_error_m: float = 0.03
+    max_contact_force_n: float = 60.0
+    joint_limit_tolerance_rad: float = 0.001
+    max_velocity_ratio: float = 1.0
+    end_stop_tolerance_m: float = 0.002
+    max_physics_warnings: int = 0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0:
+                raise InvalidLimitsError(f"limit {f.name} must be a finite number >= 0, got {value!r}")
+            if f.type in ("int", int) and int(value) != value:
+                raise InvalidLimitsError(f"limit {f.name} must be a whole number, got {value!r}")
+        if self.via_tolerance_m <= 0 or self.goal_tolerance_m <= 0:
+            raise InvalidLimitsError("via_tolerance_m and goal_tolerance_m must be positive distances")
+
+    def replace(self, **changes: Any) -> "Limits":
+        """A copy with ``changes``; unknown names raise :class:`InvalidLimitsError`."""
+        known = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise InvalidLimitsError(f"unknown limit(s) {unknown}; known: {', '.join(sorted(known))}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, path: str | Path, base: "Limits | None" = None) -> "Limits":
+        """``base`` (default :data:`DEFAULT_LIMITS`) with the fields of a JSON object file."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except OSError as exc:
+            raise InvalidLimitsError(f"cannot read the limits file {str(path)!r}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise InvalidLimitsError(f"limits file {str(path)!r} is not valid JSON: {exc}") from None
+        if not isinstance(data, dict):
+            raise InvalidLimitsError(f"limits file {str(path)!r} must hold a JSON object of limit names to numbers")
+        return (base or DEFAULT_LIMITS).replace(**data)
+
+
+DEFAULT_LIMITS = Limits()
