@@ -10,7 +10,9 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 (goal-conditioned; via points not enforced, but scored).
 
 Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
-mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. One task per
+mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``) and
+``benchmark.md`` (success rate, and which of the verdict's checks fails most per method).
+Success is the verdict (:mod:`sim.verdict`): every check passed. One task per
 (skill, method) runs in a process pool; results do not depend on the number
 of workers.
 """
@@ -29,11 +31,12 @@ import numpy as np
 from mccb.evaluation.protocol import METHODS
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
+from sim.verdict import most_failed
 
 __all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
 
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
-           "mean_tracking_rmse_m")
+           "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,9 @@ class BenchmarkRow:
     via_hit_rate: float | None
     mean_goal_error_m: float
     mean_tracking_rmse_m: float
+    #: The verdict's check that failed in most scenes (sim.verdict), and in how many.
+    most_failed_check: str | None = None
+    most_failed_count: int = 0
 
 
 def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
@@ -56,8 +62,8 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
     return str(rail_path(skill, rail_dir))
 
 
-def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
-    skill, method, source, rail_dir, n_scenes, seed = task
+def _run_task(task: tuple) -> BenchmarkRow:
+    skill, method, source, rail_dir, n_scenes, seed, robot, limits = task
     from sim.api import track
     from mccb.evaluation.protocol import fit_methods
     from sim.pipeline import reproduce_in_scene
@@ -66,16 +72,20 @@ def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
 
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
     reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
-    successes, hits, goal_errors, rmses = [], [], [], []
+    successes, hits, goal_errors, rmses, reports = [], [], [], [], []
     for layout in random_layouts(data.layout, n_scenes, seed):
         X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)
-        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report
+        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, robot=robot,
+                       limits=limits).report
+        reports.append(report)
         successes.append(report["success"])
         hits.extend(v["hit"] for v in report["via_points"])
         goal_errors.append(report["goal_error_m"] or 0.0)
         rmses.append(report["tracking_rmse_m"])
+    worst, count = most_failed(reports)
     return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
-                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
+                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)),
+                        worst, count)
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
@@ -101,10 +111,20 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
 
 def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
               seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
-              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
-    """Run the benchmark; rows ordered by skill, then method, as given."""
+              on_done: Callable[[BenchmarkRow], None] | None = None, robot=None,
+              limits=None) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given.
+
+    ``robot`` and ``limits`` are :func:`sim.track`'s (default the embedded Panda and the
+    documented limits).
+    """
     validate(skills, methods, n_scenes, source, rail_dir, workers)
-    tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
+    if robot is not None:  # a bad robot fails here, before any process starts
+        from sim.robots import resolve_robot
+
+        robot = resolve_robot(robot)
+        robot.locate()
+    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, robot, limits) for s in skills for m in methods]
     rows: dict[tuple[str, str], BenchmarkRow] = {}
     if workers == 1:
         for t in tasks:
@@ -128,8 +148,8 @@ def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | N
         w = csv.writer(fh)
         w.writerow(COLUMNS)
         for r in rows:
-            w.writerow([getattr(r, c) if not isinstance(getattr(r, c), float) else f"{getattr(r, c):.6g}"
-                        for c in COLUMNS])
+            w.writerow(["" if getattr(r, c) is None else getattr(r, c) if not isinstance(getattr(r, c), float)
+                        else f"{getattr(r, c):.6g}" for c in COLUMNS])
     md_path.write_text(markdown_table(rows) + (f"\nWall time {wall_time_s:.1f} s.\n" if wall_time_s else ""))
     return csv_path, md_path
 
@@ -150,6 +170,16 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
                 r = next(x for x in sub if x.skill == s and x.method == m)
                 via = "" if r.via_hit_rate is None else f" ({r.via_hit_rate:.0%})"
                 cells.append(f"{r.success_rate:.0%}{via}")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+        # The verdict's most frequent failure per method (sim.verdict), "-" when every scene passed.
+        lines += ["Check that fails most (scenes):", "", "| method | " + " | ".join(skills) + " |",
+                  "|---|" + "---|" * len(skills)]
+        for m in methods:
+            cells = []
+            for s in skills:
+                r = next(x for x in sub if x.skill == s and x.method == m)
+                cells.append("-" if r.most_failed_check is None else f"{r.most_failed_check} ({r.most_failed_count})")
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)

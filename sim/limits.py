@@ -17,17 +17,17 @@ Why each default:
 ``max_unreachable_nodes = 0``
     A node the arm's kinematics cannot reach (the tool-down IK reference misses it by
     more than the tracker's ``reach_tolerance``, 1 cm) is a plan the arm cannot follow.
-``max_tracking_error_m = 0.03``
+``max_tracking_error_m = 0.02``
     Largest distance between achieved and commanded tool position at the same instant.
-    The servos lag a moving reference by a few mm and contacts (a peg's friction, the
-    lid) push the tool by up to ~2 cm; 3 cm is more than a follow-able plan ever shows
-    and far less than the 0.1-0.3 m of a plan through the table or out of reach.
-``max_contact_force_n = 60``
+    A follow-able plan is tracked within a few millimetres (the servos' lag, a peg's
+    friction); 2 cm -- twice the via tolerance -- is far more than that and far less than
+    the 0.1-2 m of a plan through the table or out of reach.
+``max_contact_force_n = 20``
     Largest normal force of a single contact between the robot and a prop or the table.
-    Pressing a peg against its friction (3 N) and damping, or closing the lid, takes up to
-    ~35 N in the sim; libfranka's default collision thresholds (20-40 N in the examples,
-    up to 100 N configurable) stop the real arm somewhere above that, and an arm driven
-    into the table or a prop reaches hundreds of newtons.
+    Pressing a peg or closing the lid takes under 1 N in the sim (the props' friction is
+    a few newtons, spread over several contacts); 20 N is libfranka's default Cartesian
+    collision threshold (``setCollisionBehavior`` in its examples), where the real arm
+    stops with a reflex. A tool driven into the table or a prop reaches 50-500 N.
 ``joint_limit_tolerance_rad = 0.001``
     Largest excursion of an arm joint past its position range. MuJoCo's joint limits are
     soft: a joint resting against its limit sinks in by ~1e-5 rad; 1 mrad means the arm
@@ -35,10 +35,11 @@ Why each default:
 ``max_velocity_ratio = 1.0``
     Largest arm joint speed as a fraction of Franka's datasheet limit (2.175 rad/s for
     joints 1-4, 2.61 rad/s for 5-7): above 1 the real controller aborts.
-``end_stop_tolerance_m = 0.002``
+``end_stop_tolerance_m = 0.003``
     Largest excursion of a prop's joint (a peg's slide, the lid's slide) past its end stop.
-    A peg pressed fully home sinks ~0.1 mm into its soft stop under the tool; 2 mm means it
-    was rammed into the stop (the real peg or its base would break).
+    The props' stops are soft: a peg pressed fully home sinks up to ~1 mm into its stop as
+    the tool arrives; 3 mm (a tenth of the default 30 mm peg travel) means it was rammed
+    into the stop, which would break the real peg or its base.
 ``max_physics_warnings = 0``
     Any MuJoCo warning (contact buffer full, bad acceleration, ...) or a diverged state
     means the numbers above cannot be trusted.
@@ -67,11 +68,11 @@ class Limits:
     via_tolerance_m: float = 0.01
     goal_tolerance_m: float = 0.01
     max_unreachable_nodes: int = 0
-    max_tracking_error_m: float = 0.03
-    max_contact_force_n: float = 60.0
+    max_tracking_error_m: float = 0.02
+    max_contact_force_n: float = 20.0
     joint_limit_tolerance_rad: float = 0.001
     max_velocity_ratio: float = 1.0
-    end_stop_tolerance_m: float = 0.002
+    end_stop_tolerance_m: float = 0.003
     max_physics_warnings: int = 0
 
     def __post_init__(self) -> None:

@@ -328,7 +328,7 @@ class Tracker:
         robot_bodies = {int(m.jnt_bodyid[j]) for j in range(m.njnt) if m.joint(j).name.startswith("panda/")}
         return [j for j in range(m.njnt) if m.jnt_limited[j] and int(m.jnt_bodyid[j]) not in robot_bodies
                 and not m.joint(j).name.startswith("panda/")
-                and m.jnt_type[j] in (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE)]
+                and int(m.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))]
 
     def _prop_end_stops(self) -> np.ndarray:
         m = self.scene.model

@@ -96,7 +96,7 @@ def format_check(check: dict[str, Any]) -> str:
     unit = UNITS.get(check["name"], "")
     unit = f" {unit}" if unit else ""
     if check["name"] == "task_success":
-        return "task_success: the task predicate failed"
+        return f"task_success: {check['value']} (limit {check['limit']}; the skill's task predicate, see task)"
     return f"{check['name']}: {_fmt(check['value'])}{unit} (limit {_fmt(check['limit'])}{unit})"
 
 
