@@ -129,9 +129,8 @@ def load_robot(robot: "str | Path | RobotAdapter | None" = None) -> Robot:
             f"robot MJCF {str(path)!r} lacks the Panda arm joints {missing} (expected "
             f"{adapter.arm_joints[0]}..{adapter.arm_joints[-1]}) {_how_to_map(adapter, 'arm_joints')}")
     base = _find(root, "body", adapter.base_body, path, adapter, "base_body")
-    flange = _find(root, "body", adapter.flange_body, path, adapter, "flange_body")
-
-    if hand_path is not None:
+    if hand_path is not None:  # the flange is needed only to mount a separate hand
+        flange = _find(root, "body", adapter.flange_body, path, adapter, "flange_body")
         hand_root = _parse(hand_path, "hand MJCF")
         _drop_options(hand_root)
         mount = flange.add("site", name="mccb_hand_mount", quat=list(adapter.hand_mount_quat), group=5)

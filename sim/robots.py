@@ -83,7 +83,7 @@ class RobotAdapter:
     #: joint, or add a position servo (:attr:`servo_kp`, :attr:`servo_kv`) where there is none.
     arm_actuators: tuple[str, ...] | None = None
     base_body: str = "link0"
-    #: Body carrying the hand (the flange). Equal to ``hand_body`` when the hand is in the model.
+    #: Body carrying the hand (the flange); used only to mount ``hand_xml``.
     flange_body: str = "hand"
     hand_body: str = "hand"
     #: A separate hand MJCF, mounted on ``flange_body`` turned by :attr:`hand_mount_quat`.
