@@ -43,7 +43,7 @@ CHECK_NAMES = ("task_success", "via_points", "goal_reached", "reachable", "track
                "joint_limits", "joint_velocity", "end_stops", "physics_stable")
 #: Units of each check's value, for display.
 UNITS = {"task_success": "", "via_points": "m", "goal_reached": "m", "reachable": "nodes",
-         "tracking_error": "m", "contact_force": "N", "joint_limits": "rad", "joint_velocity": "x limit",
+         "tracking_error": "m", "contact_force": "N", "joint_limits": "rad", "joint_velocity": "x",
          "end_stops": "m", "physics_stable": "warnings"}
 
 
@@ -94,7 +94,7 @@ def _fmt(value: Any) -> str:
 def format_check(check: dict[str, Any]) -> str:
     """``name: value (limit L unit)`` for one check."""
     unit = UNITS.get(check["name"], "")
-    unit = f" {unit}" if unit else ""
+    unit = unit if unit in ("", "x") else f" {unit}"  # "2.6x (limit 1x)": joint speed over Franka's limit
     if check["name"] == "task_success":
         return f"task_success: {check['value']} (limit {check['limit']}; the skill's task predicate, see task)"
     return f"{check['name']}: {_fmt(check['value'])}{unit} (limit {_fmt(check['limit'])}{unit})"
