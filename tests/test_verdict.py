@@ -205,3 +205,22 @@ def test_limits_file_on_the_command_line_changes_the_verdict(tmp_path, capsys):
     tight.write_text('{"max_force": 1}')
     assert main([*args, "--limits", str(tight)]) == 2
     assert "unknown limit" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_run_and_benchmark_name_the_failed_checks(tmp_path, capsys):
+    tight = tmp_path / "tight.json"
+    tight.write_text('{"max_tracking_error_m": 0.0001}')
+    code = main(["run", "pushing", "--scenes", "1", "--video", "none", "--out", str(tmp_path / "run"),
+                 "--limits", str(tight)])
+    out = capsys.readouterr().out
+    assert code == 1
+    row = out.splitlines().index(next(line for line in out.splitlines() if line.strip().startswith("0 ")))
+    assert " NO " in out.splitlines()[row]
+    assert out.splitlines()[row + 1].strip().startswith("failed tracking_error:")
+    report = json.loads((tmp_path / "run" / "report.json").read_text())
+    assert report["success_rate"] == 0.0 and report["most_failed_check"] == "tracking_error"
+    assert main(["benchmark", "sim", "--skills", "pushing", "--methods", "mccb", "--scenes", "1", "--workers", "1",
+                 "--out", str(tmp_path / "bench"), "--limits", str(tight)]) == 0
+    md = (tmp_path / "bench" / "benchmark.md").read_text()
+    assert "Check that fails most" in md and "| mccb | tracking_error (1) |" in md
