@@ -10,7 +10,9 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 (goal-conditioned; via points not enforced, but scored).
 
 Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
-mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. One task per
+mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``) and
+``benchmark.md`` (success rate, and which of the verdict's checks fails most per method).
+Success is the verdict (:mod:`sim.verdict`): every check passed. One task per
 (skill, method) runs in a process pool; results do not depend on the number
 of workers.
 """
@@ -30,11 +32,12 @@ from mccb.tables import markdown_table as _markdown_table, write_csv
 from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
+from sim.verdict import most_failed
 
 __all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
 
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
-           "mean_tracking_rmse_m")
+           "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,9 @@ class BenchmarkRow:
     via_hit_rate: float | None
     mean_goal_error_m: float
     mean_tracking_rmse_m: float
+    #: The verdict's check that failed in most scenes (sim.verdict), and in how many.
+    most_failed_check: str | None = None
+    most_failed_count: int = 0
 
 
 def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
@@ -57,8 +63,8 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
     return str(rail_path(skill, rail_dir))
 
 
-def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
-    skill, method, source, rail_dir, n_scenes, seed = task
+def _run_task(task: tuple) -> BenchmarkRow:
+    skill, method, source, rail_dir, n_scenes, seed, robot, limits = task
     from sim.api import track
     from mccb.methods import fit_methods
     from sim.pipeline import reproduce_in_scene
@@ -67,16 +73,20 @@ def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
 
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
     reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
-    successes, hits, goal_errors, rmses = [], [], [], []
+    successes, hits, goal_errors, rmses, reports = [], [], [], [], []
     for layout in random_layouts(data.layout, n_scenes, seed):
         X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)
-        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report
+        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, robot=robot,
+                       limits=limits).report
+        reports.append(report)
         successes.append(report["success"])
         hits.extend(v["hit"] for v in report["via_points"])
         goal_errors.append(report["goal_error_m"] or 0.0)
         rmses.append(report["tracking_rmse_m"])
+    worst, count = most_failed(reports)
     return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
-                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
+                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)),
+                        worst, count)
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
@@ -100,10 +110,20 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
 
 def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
               seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
-              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
-    """Run the benchmark; rows ordered by skill, then method, as given."""
+              on_done: Callable[[BenchmarkRow], None] | None = None, robot=None,
+              limits=None) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given.
+
+    ``robot`` and ``limits`` are :func:`sim.track`'s (default the embedded Panda and the
+    documented limits).
+    """
     validate(skills, methods, n_scenes, source, rail_dir, workers)
-    tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
+    if robot is not None:  # a bad robot fails here, before any process starts
+        from sim.robots import resolve_robot
+
+        robot = resolve_robot(robot)
+        robot.locate()
+    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, robot, limits) for s in skills for m in methods]
     # The shared pool (mccb.parallel): results in task order, BLAS pinned to one thread per task.
     return run_ordered(_run_task, tasks, int(workers),
                        on_done=None if on_done is None else (lambda _i, row: on_done(row)))
@@ -138,6 +158,16 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
             table.append((m, *cells))
         lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
                   _markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
+        # The verdict's most frequent failure per method (sim.verdict), "-" when every scene passed.
+        failing = []
+        for m in methods:
+            cells = []
+            for s in skills:
+                r = next(x for x in sub if x.skill == s and x.method == m)
+                cells.append("-" if r.most_failed_check is None else f"{r.most_failed_check} ({r.most_failed_count})")
+            failing.append((m, *cells))
+        lines += ["Check that fails most (scenes):", "",
+                  _markdown_table(("method", *skills), failing, align=("---",) + ("---",) * len(skills)), ""]
     return "\n".join(lines)
 
 

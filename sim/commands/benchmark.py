@@ -7,7 +7,7 @@ import sys
 import time
 
 from mccb.commands import options
-from sim.commands import import_simulator, skill_names
+from sim.commands import add_limits, add_robot, import_simulator, limits_of, skill_names
 
 HELP = "success rate of every method on every skill in K new scenes"
 DESCRIPTION = ("For each skill and method (the five MCCB weightings, ProMP, DMP) learn from the demonstrations, "
@@ -34,6 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     options.add_rail_dir(p)
     options.add_workers(p, default=2, unit="(skill, method) pair")
     options.add_out(p, help="output folder")
+    add_robot(p)
+    add_limits(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,13 +47,14 @@ def run(args: argparse.Namespace) -> int:
 
     workers = options.cap_workers(args.workers, len(args.skills) * len(args.methods))
     validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers)
+    limits = limits_of(args)
     with RunFolder(args.out, args.force, planned=FILES, command="mccb benchmark sim") as out:
         t0 = time.perf_counter()
         with tqdm(total=len(args.skills) * len(args.methods), desc="benchmark", unit="method", file=sys.stderr,
                   leave=False) as bar:
             rows = benchmark(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
                              source=args.source, rail_dir=args.rail_dir, workers=workers,
-                             on_done=lambda r: bar.update(1))
+                             on_done=lambda r: bar.update(1), robot=args.robot, limits=limits)
         wall = time.perf_counter() - t0
         with out.staging() as staging:
             write_tables(rows, staging, wall)

@@ -7,7 +7,7 @@ import sys
 
 from mccb.commands import options
 from mccb.output import atomic_path, check_output_file
-from sim.commands import add_skill, import_simulator
+from sim.commands import add_robot, add_skill, import_simulator
 
 HELP = "record demonstrations of a skill with the sim demonstrator"
 DESCRIPTION = ("Record N kinesthetic-style demonstrations of SKILL in the sim (randomised start and props, "
@@ -21,6 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.add_argument("--n-demos", type=options.positive_int, default=6, help="number of demonstrations (default 6)")
     options.add_seed(p)
+    add_robot(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
     from sim.demonstrator import Demonstrator
 
-    demonstrator = Demonstrator(args.skill, n_demos=args.n_demos, seed=args.seed)
+    demonstrator = Demonstrator(args.skill, n_demos=args.n_demos, seed=args.seed, robot=args.robot)
     with tqdm(total=args.n_demos, desc=f"demonstrating {args.skill}", unit="demo", file=sys.stderr,
               leave=False) as bar:
         demos = demonstrator.demonstrate(progress=lambda m: bar.write(m, file=sys.stderr),

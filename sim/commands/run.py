@@ -14,13 +14,13 @@ from pathlib import Path
 
 from mccb.commands import options
 from mccb.output import check_input_file
-from sim.commands import add_skill, check_camera, import_simulator, progress_bar
+from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, limits_of, progress_bar
 
 HELP = "demonstrate, learn, reproduce and validate a skill in the sim"
 DESCRIPTION = ("The main job: take demonstrations of SKILL (the embedded ones by default), learn it with MCCB, "
                "reproduce it in K new randomised scenes, track each with the Panda in MuJoCo, and write "
-               "report.json, skill.npz and a video into --out. Exit 0 when the job ran (its report gives the "
-               "success rate), 2 for bad input, 130 when interrupted.")
+               "report.json, skill.npz and a video into --out. Exit 0 when every scene passed its verdict, 1 when "
+               "one failed (the table names the failed checks), 2 for bad input, 130 when interrupted.")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", choices=("first", "all", "none"), default="first",
                    help="which scenes to film (default: the first)")
     p.add_argument("--camera", default="front", help="video camera: front, side or top")
+    add_robot(p)
+    add_limits(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,12 +45,14 @@ def run(args: argparse.Namespace) -> int:
     check_camera(args.camera)
     if args.demos is not None:
         check_input_file(args.demos, "--demos")
+    limits = limits_of(args)
     from sim.pipeline import run_skill, summary_table
 
     result = run_skill(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
                        video=args.video, force=args.force, camera=args.camera,
-                       progress=lambda m: print(m, file=sys.stderr), bar=progress_bar(f"{args.skill}: scenes"))
+                       progress=lambda m: print(m, file=sys.stderr), bar=progress_bar(f"{args.skill}: scenes"),
+                       robot=args.robot, limits=limits)
     echo(summary_table(result.report))
     files = ["report.json", "skill.npz", *result.report["videos"]]
     echo(f"wrote {', '.join(str(Path(result.out) / f) for f in files)}")
-    return 0
+    return 0 if result.success_rate == 1.0 else 1  # a failed verdict in any scene

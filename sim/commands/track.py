@@ -20,7 +20,7 @@ import numpy as np
 
 from mccb.commands import options
 from mccb.output import atomic_path, check_input_file, check_output_file, write_text
-from sim.commands import add_skill, check_camera, import_simulator
+from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, limits_of
 from sim.exceptions import InvalidInputError
 
 HELP = "track a (T, 3) trajectory in a skill's scene and validate it"
@@ -39,9 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing --report or --video file")
     p.add_argument("--camera", default="front", metavar="NAME", help="video camera: front, side or top")
     p.add_argument("--robot-xml", default=None, metavar="PATH",
-                   help="Panda MJCF to use instead of the embedded model (e.g. Menagerie's panda.xml)")
-    p.add_argument("--via-tolerance", type=options.positive_float, default=0.01, metavar="M",
-                   help="via point hit tolerance in metres (default 0.01)")
+                   help="Panda MJCF to use instead of the embedded model (same as --robot PATH)")
+    add_robot(p)
+    add_limits(p)
+    p.add_argument("--via-tolerance", type=options.positive_float, default=None, metavar="M",
+                   help="via point hit tolerance in metres (default 0.01, or the --limits file's)")
     p.add_argument("--fps", type=options.positive_int, default=30, help="video frames per second (default 30)")
     p.add_argument("--width", type=options.positive_int, default=640, help="video width in pixels (default 640)")
     p.add_argument("--height", type=options.positive_int, default=480, help="video height in pixels (default 480)")
@@ -74,10 +76,13 @@ def run(args: argparse.Namespace) -> int:
     api, _, _ = import_simulator()
     if args.robot_xml is None and (args.video is not None or args.camera != "front"):
         check_camera(args.camera)
+    if args.robot_xml is not None and args.robot is not None:
+        raise InvalidInputError("give --robot or --robot-xml, not both")
     if args.robot_xml is not None:
         check_input_file(args.robot_xml, "--robot-xml")
+    limits = limits_of(args)
     X = load_trajectory(args.trajectory)
-    inputs = [args.trajectory, args.robot_xml]
+    inputs = [args.trajectory, args.robot_xml, args.robot, args.limits]
     video = report = None
     if args.video is not None:
         video = check_output_file(args.video, "--video", force=args.force, suffixes=(".mp4",), inputs=inputs)
@@ -96,8 +101,8 @@ def run(args: argparse.Namespace) -> int:
         video_tmp = stack.enter_context(atomic_path(video)) if video is not None else None
         result = api.track(
             X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=video_tmp,
-            report=None, camera=args.camera, robot_xml=args.robot_xml, via_tolerance=args.via_tolerance,
-            fps=args.fps, width=args.width, height=args.height,
+            report=None, camera=args.camera, robot=args.robot or args.robot_xml, via_tolerance=args.via_tolerance,
+            fps=args.fps, width=args.width, height=args.height, limits=limits,
         )
         rep = result.report
         if video is not None:
@@ -110,8 +115,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(rep: dict, args: argparse.Namespace, echo) -> None:
-    lines = [f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}",
-             f"  task: {json.dumps(rep['task'])}"]
+    lines = [f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}"]
+    if not rep["success"]:  # each failed check on one line: name, value, limit (sim.verdict)
+        from sim.verdict import format_failed
+
+        lines.append(format_failed(rep, indent="  failed "))
+    lines.append(f"  task: {json.dumps(rep['task'])}")
     for v in rep["via_points"]:
         lines.append(f"  via node {v['node']}: closest {v['min_distance_m']:.4f} m -> "
                      f"{'hit' if v['hit'] else 'MISSED'}")
