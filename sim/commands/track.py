@@ -81,6 +81,10 @@ def run(args: argparse.Namespace) -> int:
     if args.robot_xml is not None:
         check_input_file(args.robot_xml, "--robot-xml")
     limits = limits_of(args)
+    if args.robot is not None:  # a bad robot name or file fails before anything is checked or run
+        from sim.robots import resolve_robot
+
+        resolve_robot(args.robot).locate()
     X = load_trajectory(args.trajectory)
     inputs = [args.trajectory, args.robot_xml, args.robot, args.limits]
     video = report = None
