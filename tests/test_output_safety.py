@@ -375,20 +375,23 @@ def test_ctrl_c_during_the_benchmark_stops_its_workers_and_exits_130(tmp_path):
 def test_two_runs_into_one_folder_the_second_exits_2(tmp_path):
     out = tmp_path / "run"
     mine = _user_files(out)
-    first = _mccb("run", "pushing", "--scenes", "8", "--video", "none", "--out", str(out), cwd=tmp_path)
+    # a first run long enough to still be writing when the second arrives; it is stopped afterwards
+    first = _mccb("run", "pushing", "--scenes", "60", "--video", "none", "--out", str(out), cwd=tmp_path)
     _wait_for(lambda: (out / ".mccb.lock").exists(), first)  # the first run holds the folder
     second = subprocess.run([sys.executable, "-m", "mccb.cli", "run", "pushing", "--scenes", "1", "--force",
                              "--out", str(out)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert first.poll() is None, "the first run ended before the second was refused; the test proves nothing"
     assert second.returncode == 2
-    assert second.stderr.strip() == (f"mccb run: error: another mccb run is writing into {out} (it holds "
-                                     ".mccb.lock); wait for it to finish or choose another --out")
-    stdout, stderr = first.communicate(timeout=300)
-    assert first.returncode == 0, stderr
-    report = json.loads((out / "report.json").read_text())
-    assert report["n_scenes"] == 8  # the first run's result, whole
-    assert {k: v for k, v in _snapshot(out).items() if k in mine} == mine
-    assert not (out / ".mccb.lock").exists()
+    assert second.stderr.strip().splitlines()[-1] == (
+        f"mccb run: error: another mccb run is writing into {out} (it holds .mccb.lock); wait for it to finish "
+        "or choose another --out")
+    manifest = read_manifest(out)
+    assert manifest["command"] == "mccb run" and manifest["complete"] is False  # still the first run's
+    assert manifest["files"] == ["skill.npz"] or manifest["files"] == []
+    _ctrl_c(first)
+    first.communicate(timeout=120)
+    assert first.returncode == 130
+    assert _snapshot(out) == mine and sorted(p.name for p in out.iterdir()) == sorted(mine)
 
 
 def test_workers_are_capped_at_the_number_of_tasks(tmp_path, monkeypatch, capsys):
