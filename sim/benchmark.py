@@ -48,7 +48,7 @@ class BenchmarkRow:
     scenes: int
     success_rate: float
     via_hit_rate: float | None
-    mean_goal_error_m: float
+    mean_goal_error_m: float | None  # None when a scene diverged (no goal error)
     mean_tracking_rmse_m: float
     #: The verdict's check that failed in most scenes (sim.verdict), and in how many.
     most_failed_check: str | None = None
@@ -81,11 +81,13 @@ def _run_task(task: tuple) -> BenchmarkRow:
         reports.append(report)
         successes.append(report["success"])
         hits.extend(v["hit"] for v in report["via_points"])
-        goal_errors.append(report["goal_error_m"] or 0.0)
+        goal_errors.append(report["goal_error_m"])  # None when the rollout diverged
         rmses.append(report["tracking_rmse_m"])
     worst, count = most_failed(reports)
     return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
-                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)),
+                        float(np.mean(hits)) if hits else None,
+                        # a diverged scene has no goal error: the mean is then unknown, not 0.0 m (the best)
+                        None if None in goal_errors else float(np.mean(goal_errors)), float(np.mean(rmses)),
                         worst, count)
 
 
