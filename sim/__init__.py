@@ -28,11 +28,7 @@ because rendering is headless.
 
 from __future__ import annotations
 
-import os
-
-#: The backend the user asked for (``MUJOCO_GL`` before sim was imported), or None.
-USER_GL = os.environ.get("MUJOCO_GL") or None
-os.environ.setdefault("MUJOCO_GL", "egl")
+from sim.gl import USER_GL  # noqa: F401 - sets MUJOCO_GL=egl unless the user chose a backend
 
 __all__ = ["TrackResult", "track"]
 

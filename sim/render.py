@@ -119,10 +119,10 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
         RenderingUnavailableError: neither backend could create an OpenGL context.
     """
     global _BACKEND
-    import sim
+    from sim.gl import USER_GL
 
     if _BACKEND is None:
-        first = (sim.USER_GL or "egl").lower()
+        first = (USER_GL or "egl").lower()
         errors = []
         for backend in dict.fromkeys([first, "osmesa"]):
             why = _probe(backend)

@@ -2,10 +2,9 @@
 
 Static, over the source files (``ast``), so it sees every module whether or not a test imports it.
 Two strengths: imports that run when a module is imported (module level, outside ``if
-TYPE_CHECKING:``) must form no circle at all; counting function-local imports too, the only
-circles allowed are the ones listed in :data:`KNOWN_DEFERRED_CIRCLES`, each being removed
-under issue 10 (delete its entry when it is gone; a new circle fails). For the rule "mccb
-never imports sim" every import counts, wherever it is.
+TYPE_CHECKING:``) must form no circle at all, and neither may they counting function-local
+imports too (:data:`KNOWN_DEFERRED_CIRCLES` is empty; an entry there would need a reason).
+For the rule "mccb never imports sim" every import counts, wherever it is.
 """
 
 from __future__ import annotations
@@ -132,11 +131,7 @@ def test_the_cycle_finder_finds_a_circle():
 
 
 #: Circles closed only by function-local imports, each named with who removes it (issue 10).
-KNOWN_DEFERRED_CIRCLES = {
-    ("mccb.model", "mccb.persistence"): "persistence on a plain dict of arrays (core)",
-    ("sim.scene", "sim.skills.base"): "props as composer entities (sim skills)",
-    ("sim", "sim.api", "sim.render"): "sim.render reads sim.USER_GL through the lazy package (rendering)",
-}
+KNOWN_DEFERRED_CIRCLES: dict[tuple[str, ...], str] = {}
 
 
 def test_no_import_circles_at_import_time():
