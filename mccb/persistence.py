@@ -267,8 +267,15 @@ def _operator(r: _Reader, name: str, T: int) -> sp.csr_matrix:
 
 
 def save_arrays(arrays: dict[str, np.ndarray], path: str | PathLike) -> None:
-    """Write a model's arrays to exactly ``path`` (NumPy appends nothing)."""
-    with open(path, "wb") as fh:
+    """Write a model's arrays to exactly ``path`` (NumPy appends nothing).
+
+    The file is written under a temporary name beside ``path`` and renamed when complete
+    (:func:`mccb.output.atomic_path`), so a full disk or Ctrl-C never leaves a truncated
+    model under its final name.
+    """
+    from mccb.output import atomic_path
+
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
 
 

@@ -395,13 +395,13 @@ def test_two_runs_into_one_folder_the_second_exits_2(tmp_path):
 
 
 def test_workers_are_capped_at_the_number_of_tasks(tmp_path, monkeypatch, capsys):
-    import sim.benchmark
+    import mccb.parallel
 
     class NoPool:
         def __init__(self, *a, **k):
             raise AssertionError("a process pool was started for a single task")
 
-    monkeypatch.setattr(sim.benchmark, "ProcessPoolExecutor", NoPool)
+    monkeypatch.setattr(mccb.parallel, "ProcessPoolExecutor", NoPool)  # the pool every command runs through
     assert main(["benchmark", "sim", "--skills", "pushing", "--methods", "dmp", "--scenes", "1",
                  "--workers", "1000", "--out", str(tmp_path / "b")]) == 0
     assert (tmp_path / "b" / "benchmark.csv").read_text().startswith("source,skill,method")
