@@ -22,12 +22,16 @@ non-finite values, wrong number of array dimensions, mismatched spatial
 dimension, too few samples or (for :func:`sse` and :func:`sea`) unequal
 lengths.
 
-The dynamic programmes of :func:`dtwd`, :func:`dtw_path` and :func:`frechet`
-are vectorised along anti-diagonals of the ``(T_X, T_Y)`` grid: every cell on
-the anti-diagonal :math:`i + j = k` depends only on the anti-diagonals
+The DTW recursion of :func:`dtwd` and :func:`dtw_path` runs one vectorised
+step per row of the grid (a cumulative sum and a cumulative minimum along the
+row, see :func:`_windowed_dtw`), for any window of columns: the full grid
+(exact DTW, :math:`O(T_X T_Y)` time, :math:`O(T_Y)` memory for the distance)
+or the window around a coarse path (:func:`multiscale_dtw_ranges`, linear in
+time and memory, used to align long demonstrations). :func:`frechet` is
+vectorised along anti-diagonals of the ``(T_X, T_Y)`` grid: every cell on the
+anti-diagonal :math:`i + j = k` depends only on the anti-diagonals
 :math:`k - 1` and :math:`k - 2`, so each one is computed in a single NumPy
-expression and the Python loop runs :math:`T_X + T_Y - 1` times instead of
-:math:`T_X T_Y` times.
+expression.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from scipy.spatial.distance import cdist
 
 from mccb.exceptions import InvalidInputError
 
-__all__ = ["dtw_path", "dtwd", "frechet", "sea", "sse"]
+__all__ = ["dtw_path", "dtwd", "frechet", "multiscale_dtw_ranges", "sea", "sse"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -246,7 +250,7 @@ def sea(X: ArrayLike, Y: ArrayLike) -> float:
 
 
 # ---------------------------------------------------------------------------
-# Warping metrics (anti-diagonal dynamic programming)
+# Fréchet recursion (anti-diagonal dynamic programming)
 # ---------------------------------------------------------------------------
 def _accumulate(
     C: FloatArray, combine: Callable[[FloatArray, FloatArray], FloatArray]
@@ -274,11 +278,164 @@ def _accumulate(
     return D
 
 
-def _dtw_table(X: ArrayLike, Y: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Validated local-cost matrix and padded accumulated DTW table."""
-    Xa, Ya = _check_pair(X, Y, metric="dtw")
-    C = cdist(Xa, Ya, metric="euclidean")
-    return C, _accumulate(C, np.add)
+# ---------------------------------------------------------------------------
+# Dynamic time warping: a row-wise recursion over a window of columns
+# ---------------------------------------------------------------------------
+#: Cells of local costs computed at once (bounds the working memory).
+_COST_CELLS = 1 << 17
+
+
+def _windowed_dtw(
+    X: FloatArray, Ys: FloatArray, lo: IntArray, hi: IntArray, want_path: bool
+) -> tuple[FloatArray, IntArray | None]:
+    r"""DTW of ``X`` against each of ``Ys`` inside a window of columns per row.
+
+    Row ``i`` of pair ``b`` may use the columns ``lo[b, i] <= j < hi[b, i]``
+    (the full grid when ``lo = 0`` and ``hi = T_Y``). With
+    :math:`a_j = c_{ij} + \min(D_{i-1,j}, D_{i-1,j-1})` the recursion
+    :math:`D_{ij} = \min(a_j,\ c_{ij} + D_{i,j-1})` unrolls along the row into
+
+    .. math:: D_{ij} = S_j + \min_{k \le j} (a_k - S_k), \qquad S_j = \sum_{l \le j} c_{il},
+
+    a cumulative sum and a cumulative minimum: one vectorised step per row and
+    all pairs at once, :math:`O(T_X W)` time for a window of width W and
+    :math:`O(W)` memory for the distance (:math:`O(T_X W)` with the path).
+
+    Returns:
+        The (B,) distances and, if ``want_path``, the (B, T_X, 2) column range
+        ``[k_i, j_i]`` of the optimal path in each row, with the tie-breaking
+        of :func:`dtw_path`.
+    """
+    B, TY, _ = Ys.shape
+    TX = X.shape[0]
+    W = int(np.max(hi - lo))
+    ar = np.arange(W)
+    pad = np.full((B, 2 * W + 2), np.inf)  # the previous row, shifted by one, inf around it
+    flat = pad.reshape(-1)
+    # flat index in ``pad`` of the cell above each window column, for each row
+    base = (np.arange(B) * (2 * W + 2))[:, None] + ar + 1
+    shift = np.zeros((B, TX), dtype=np.intp)
+    shift[:, 1:] = lo[:, 1:] - lo[:, :-1]
+    D = np.full((B, W), np.inf)
+    if want_path:
+        arg = np.empty((B, TX, W), dtype=np.int32)
+        diag = np.empty((B, TX, W), dtype=bool)
+    chunk = max(1, min(512, _COST_CELLS // (B * W)))
+    for i0 in range(0, TX, chunk):  # local costs and their row sums, a chunk of rows at a time
+        i1 = min(i0 + chunk, TX)
+        cols = lo[:, i0:i1, None] + ar
+        invalid = cols >= hi[:, i0:i1, None]
+        diff = Ys[np.arange(B)[:, None, None], np.minimum(cols, TY - 1)] - X[None, i0:i1, None, :]
+        C = np.sqrt(np.einsum("brwn,brwn->brw", diff, diff))
+        C[invalid] = 0.0
+        S = np.cumsum(C, axis=2)
+        C[invalid] = np.inf  # no path through a cell outside the window
+        S_out = S.copy()
+        S_out[invalid] = np.inf
+        for r in range(i1 - i0):
+            i = i0 + r
+            if i == 0:
+                a = np.full((B, W), np.inf)
+                a[:, 0] = C[:, 0, 0]
+                d = np.zeros((B, W), dtype=bool)
+            else:
+                pad[:, 1 : W + 1] = D
+                idx = base + shift[:, i : i + 1]
+                up = flat.take(idx)
+                dg = flat.take(idx - 1)
+                d = dg <= up  # the diagonal wins ties
+                a = C[:, r] + np.minimum(up, dg)
+            v = a - S[:, r]
+            m = np.minimum.accumulate(v, axis=1)
+            D = S_out[:, r] + m
+            if want_path:
+                # the path enters row i at the last k <= j where the running minimum was (re)attained
+                arg[:, i] = np.maximum.accumulate(np.where(v <= m, ar, -1), axis=1)
+                diag[:, i] = d
+    dist = D[np.arange(B), hi[:, -1] - 1 - lo[:, -1]]
+    if not want_path:
+        return dist, None
+    ranges = np.empty((B, TX, 2), dtype=np.intp)
+    j = hi[:, -1] - 1 - lo[:, -1]  # window position of the current cell
+    b = np.arange(B)
+    for i in range(TX - 1, -1, -1):
+        k = arg[b, i, j]
+        ranges[:, i, 0] = k + lo[:, i]
+        ranges[:, i, 1] = j + lo[:, i]
+        if i:
+            col = k + lo[:, i] - diag[b, i, k]  # column of the cell in row i - 1
+            j = col - lo[:, i - 1]
+    return dist, ranges
+
+
+def _full_window(TX: int, TY: int, B: int = 1) -> tuple[IntArray, IntArray]:
+    return np.zeros((B, TX), dtype=np.intp), np.full((B, TX), TY, dtype=np.intp)
+
+
+def _ranges_to_path(ranges: IntArray) -> IntArray:
+    """(T_X, 2) column ranges of one path -> its (L, 2) index pairs."""
+    lengths = ranges[:, 1] - ranges[:, 0] + 1
+    rows = np.repeat(np.arange(len(ranges)), lengths)
+    starts = np.repeat(ranges[:, 0] - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths)
+    return np.column_stack([rows, starts + np.arange(len(rows))]).astype(np.intp)
+
+
+def _coarsen(Z: FloatArray, factor: int) -> FloatArray:
+    """Means of consecutive blocks of ``factor`` samples along axis -2 (last block partial)."""
+    T = Z.shape[-2]
+    edges = np.arange(0, T, factor)
+    sums = np.add.reduceat(Z, edges, axis=-2)
+    counts = np.diff(np.append(edges, T))
+    return sums / counts[:, None]
+
+
+def _project(ranges: IntArray, TX: int, TY: int, factor: int, radius: int) -> tuple[IntArray, IntArray]:
+    """Window on the fine grid around a coarse path (FastDTW's projection and dilation)."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    coarse_row = np.arange(TX) // factor
+    lo = ranges[:, coarse_row, 0] * factor
+    hi = np.minimum((ranges[:, coarse_row, 1] + 1) * factor, TY)
+    size = 2 * radius + 1
+    lo = np.maximum(minimum_filter1d(lo, size, axis=1, mode="nearest") - radius, 0)
+    hi = np.minimum(maximum_filter1d(hi, size, axis=1, mode="nearest") + radius, TY)
+    return lo.astype(np.intp), hi.astype(np.intp)
+
+
+#: Default search radius (fine nodes) of :func:`multiscale_dtw_ranges`.
+DTW_RADIUS = 16
+#: Grids at most this long (in both directions) are solved exactly.
+EXACT_DTW_NODES = 256
+
+
+def multiscale_dtw_ranges(
+    X: FloatArray,
+    Ys: FloatArray,
+    radius: int = DTW_RADIUS,
+    factor: int = 4,
+    exact_nodes: int = EXACT_DTW_NODES,
+) -> tuple[FloatArray, IntArray]:
+    r"""Warping paths of ``X`` against each of ``Ys`` (B, T_Y, n), coarse to fine.
+
+    FastDTW's scheme (Salvador & Chan, 2007) with a coarsening ``factor``: both
+    series are averaged over blocks of ``factor`` samples until they are at
+    most ``exact_nodes`` long, DTW is solved exactly there, and each finer
+    level is solved inside the coarse path projected onto it and dilated by
+    ``radius`` nodes. Time and memory are :math:`O(T\,(f + \text{radius}))`:
+    linear in T. The result equals exact DTW whenever the optimal path stays
+    inside the windows, always when both lengths are at most ``exact_nodes``.
+
+    Returns:
+        (B,) path costs (upper bounds of the exact DTW distances) and
+        (B, T_X, 2) the column range of each path in each row of X.
+    """
+    B, TY, _ = Ys.shape
+    TX = X.shape[0]
+    if max(TX, TY) <= exact_nodes or min(TX, TY) < 2 * factor:
+        return _windowed_dtw(X, Ys, *_full_window(TX, TY, B), want_path=True)  # type: ignore[return-value]
+    _, coarse = multiscale_dtw_ranges(_coarsen(X, factor), _coarsen(Ys, factor), radius, factor, exact_nodes)
+    lo, hi = _project(coarse, TX, TY, factor, radius)
+    return _windowed_dtw(X, Ys, lo, hi, want_path=True)  # type: ignore[return-value]
 
 
 def dtw_path(X: ArrayLike, Y: ArrayLike) -> tuple[IntArray, float]:
@@ -327,23 +484,9 @@ def dtw_path(X: ArrayLike, Y: ArrayLike) -> tuple[IntArray, float]:
         If the inputs are not finite 2-D arrays with the same number of
         columns and at least one sample each.
     """
-    _, D = _dtw_table(X, Y)
-    n, m = D.shape[0] - 1, D.shape[1] - 1
-    i, j = n, m  # padded indices of the current cell
-    steps = [(i - 1, j - 1)]
-    while i > 1 or j > 1:
-        # diagonal first so that it wins ties (argmin returns the first minimum)
-        candidates = (D[i - 1, j - 1], D[i - 1, j], D[i, j - 1])
-        move = int(np.argmin(candidates))
-        if move == 0:
-            i, j = i - 1, j - 1
-        elif move == 1:
-            i -= 1
-        else:
-            j -= 1
-        steps.append((i - 1, j - 1))
-    path = np.asarray(steps[::-1], dtype=np.intp)
-    return path, float(D[n, m])
+    Xa, Ya = _check_pair(X, Y, metric="dtw")
+    dist, ranges = _windowed_dtw(Xa, Ya[None], *_full_window(len(Xa), len(Ya)), want_path=True)
+    return _ranges_to_path(ranges[0]), float(dist[0])
 
 
 def dtwd(X: ArrayLike, Y: ArrayLike) -> float:
@@ -377,8 +520,9 @@ def dtwd(X: ArrayLike, Y: ArrayLike) -> float:
         If the inputs are not finite 2-D arrays with the same number of
         columns and at least one sample each.
     """
-    _, D = _dtw_table(X, Y)
-    return float(D[-1, -1])
+    Xa, Ya = _check_pair(X, Y, metric="dtw")
+    dist, _ = _windowed_dtw(Xa, Ya[None], *_full_window(len(Xa), len(Ya)), want_path=False)
+    return float(dist[0])
 
 
 def frechet(X: ArrayLike, Y: ArrayLike) -> float:

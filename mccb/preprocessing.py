@@ -7,7 +7,13 @@ Raw demonstrations come with any number of samples. :func:`preprocess`
    warping: on the optimal warping path, node i of the aligned demonstration
    is the mean of the demonstration's samples matched to node i of the
    reference (the paper: "if the raw demonstrations are of varying duration
-   in time, we perform time alignment using dynamic time warping");
+   in time, we perform time alignment using dynamic time warping"). Up to
+   :data:`~mccb.metrics.EXACT_DTW_NODES` nodes (the paper's 100 among them)
+   the path is the exact DTW path; above, it is found coarse to fine
+   (:func:`mccb.metrics.multiscale_dtw_ranges`, FastDTW's scheme), so
+   preprocessing stays linear in ``n_nodes`` in time and memory. On the RAIL
+   skills resampled to 1,000 and 3,000 nodes the multiscale path is the exact
+   one (``scripts/bench_scale.py`` prints the check);
 3. **smooths** each with a centred 5-point moving average. The ends are
    padded by point reflection, :math:`x(-k) = 2x(0) - x(k)`, so the average
    keeps the end points and straight ends where they are, instead of pulling
@@ -29,7 +35,7 @@ from typing import Sequence
 import numpy as np
 
 from mccb.exceptions import InvalidInputError
-from mccb.metrics import dtw_path
+from mccb.metrics import DTW_RADIUS, multiscale_dtw_ranges
 
 __all__ = ["preprocess", "resample", "align_to", "moving_average", "as_demonstrations"]
 
@@ -70,17 +76,28 @@ def resample(X: np.ndarray, n_nodes: int) -> np.ndarray:
     return np.column_stack([np.interp(s_new, s_old, X[:, d]) for d in range(X.shape[1])])
 
 
-def align_to(reference: np.ndarray, X: np.ndarray) -> np.ndarray:
+def _aligned(reference: np.ndarray, Xs: np.ndarray, radius: int) -> np.ndarray:
+    """Warp each of Xs (B, T, n) onto the time base of ``reference`` (T_ref, n)."""
+    _, ranges = multiscale_dtw_ranges(reference, Xs, radius=radius)
+    lengths = ranges[:, :, 1] - ranges[:, :, 0] + 1  # (B, T_ref) samples matched to each node
+    out = np.empty((Xs.shape[0], len(reference), Xs.shape[2]))
+    for b in range(Xs.shape[0]):
+        # the path's cells, row by row; each row's samples are one contiguous run
+        ends = np.cumsum(lengths[b])
+        cols = np.arange(ends[-1]) - np.repeat(ends - lengths[b] - ranges[b, :, 0], lengths[b])
+        out[b] = np.add.reduceat(Xs[b][cols], ends - lengths[b], axis=0) / lengths[b][:, None]
+    return out
+
+
+def align_to(reference: np.ndarray, X: np.ndarray, radius: int = DTW_RADIUS) -> np.ndarray:
     """Warp X onto the time base of ``reference`` by DTW (both (T, n)).
 
     Node i of the result is the mean of the samples of X matched to node i of
-    the reference on the optimal warping path.
+    the reference on the warping path: the exact DTW path when both have at
+    most :data:`~mccb.metrics.EXACT_DTW_NODES` samples, else the multiscale
+    one with this search ``radius``.
     """
-    path, _ = dtw_path(reference, X)
-    counts = np.bincount(path[:, 0], minlength=len(reference)).astype(float)
-    out = np.zeros((len(reference), X.shape[1]))
-    np.add.at(out, path[:, 0], X[path[:, 1]])
-    return out / counts[:, None]
+    return _aligned(np.asarray(reference, dtype=float), np.asarray(X, dtype=float)[None], radius)[0]
 
 
 def moving_average(X: np.ndarray, window: int = 5) -> np.ndarray:
@@ -103,6 +120,7 @@ def preprocess(
     smooth: bool = True,
     reference: int = 0,
     window: int = 5,
+    radius: int = DTW_RADIUS,
 ) -> np.ndarray:
     """Resample, align and smooth demonstrations of any lengths.
 
@@ -113,24 +131,33 @@ def preprocess(
         smooth: Apply the 5-point (``window``) moving average.
         reference: Index of the reference demonstration for alignment.
         window: Moving-average window (odd).
+        radius: Search radius, in nodes, of the multiscale DTW used above
+            :data:`~mccb.metrics.EXACT_DTW_NODES` nodes.
 
     Returns:
         An (N, n_nodes, n) array. The input arrays are not modified.
 
     Raises:
         InvalidInputError: NaN/inf, wrong shapes, mixed dimensions, fewer than
-            two samples in a demonstration, n_nodes < 3, a bad reference index.
+            two samples in a demonstration, n_nodes < 3, a bad reference index
+            or radius.
     """
     if isinstance(n_nodes, (bool, np.bool_)) or int(n_nodes) != n_nodes or n_nodes < 3:
         raise InvalidInputError(f"n_nodes must be an integer of at least 3, got {n_nodes!r}")
     n_nodes = int(n_nodes)
+    if isinstance(radius, (bool, np.bool_)) or int(radius) != radius or radius < 1:
+        raise InvalidInputError(f"radius must be a positive integer, got {radius!r}")
     D = as_demonstrations(demos)
     if not -len(D) <= reference < len(D):
         raise InvalidInputError(f"reference must index one of the {len(D)} demonstrations, got {reference}")
     R = [resample(X, n_nodes) for X in D]
     if align:
-        ref = R[reference]
-        R = [X if j == reference % len(R) else align_to(ref, X) for j, X in enumerate(R)]
+        ref = reference % len(R)
+        others = [j for j in range(len(R)) if j != ref]
+        if others:  # every pair in one pass over the reference's nodes
+            warped = _aligned(R[ref], np.stack([R[j] for j in others]), int(radius))
+            for j, X in zip(others, warped):
+                R[j] = X
     if smooth:
         R = [moving_average(X, window) for X in R]
     return np.stack(R)
