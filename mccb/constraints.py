@@ -147,20 +147,23 @@ class Bounds:
 
         The message names the node and the axis, so the user can move the point.
         """
-        for node, p in zip(points.nodes, points.values):
-            low, high = self.lower[node], self.upper[node]
-            for d in range(len(p)):
-                if p[d] < low[d] - 1e-12 or p[d] > high[d] + 1e-12:
-                    raise InfeasibleProblemError(
-                        f"the point at node {node} has axis {d} = {p[d]:.6g}, outside its bounds "
-                        f"[{low[d]:.6g}, {high[d]:.6g}]"
-                    )
-        if self.max_step is not None:
-            for (a, pa), (b, pb) in zip(zip(points.nodes, points.values), zip(points.nodes[1:], points.values[1:])):
-                need = float(np.linalg.norm(pb - pa))
-                reach = (b - a) * self.max_step
-                if need > reach + 1e-12:
-                    raise InfeasibleProblemError(
-                        f"nodes {a} and {b} are {need:.6g} apart, but {b - a} steps of at most "
-                        f"max_step={self.max_step:.6g} reach only {reach:.6g}"
-                    )
+        low, high = self.lower[points.nodes], self.upper[points.nodes]
+        bad = np.argwhere((points.values < low - 1e-12) | (points.values > high + 1e-12))
+        if len(bad):
+            i, d = bad[0]
+            node, p = points.nodes[i], points.values[i]
+            raise InfeasibleProblemError(
+                f"the point at node {node} has axis {d} = {p[d]:.6g}, outside its bounds "
+                f"[{low[i, d]:.6g}, {high[i, d]:.6g}]"
+            )
+        if self.max_step is not None and len(points.nodes) > 1:
+            need = np.linalg.norm(np.diff(points.values, axis=0), axis=1)
+            reach = np.diff(points.nodes) * self.max_step
+            bad = np.flatnonzero(need > reach + 1e-12)
+            if len(bad):
+                k = bad[0]
+                a, b = points.nodes[k], points.nodes[k + 1]
+                raise InfeasibleProblemError(
+                    f"nodes {a} and {b} are {need[k]:.6g} apart, but {b - a} steps of at most "
+                    f"max_step={self.max_step:.6g} reach only {reach[k]:.6g}"
+                )

@@ -26,3 +26,7 @@ class InfeasibleProblemError(MCCBError, ValueError):
 
 class ModelFileError(MCCBError, ValueError):
     """A saved model file is missing, corrupt, truncated or not an mccb model."""
+
+
+class SolverError(MCCBError, RuntimeError):
+    """A numerical solver stopped without reaching its stated tolerance."""

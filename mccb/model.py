@@ -27,7 +27,7 @@ from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
-from mccb.solvers import ConvexSolver, EqualitySolver
+from mccb.solvers import BoundedSolver, EqualitySolver
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
@@ -218,7 +218,7 @@ class MCCB:
 
     def _init_solvers(self) -> None:
         self._equality = EqualitySolver(self.encoding_.costs)
-        self._convex: dict[bytes, ConvexSolver] = {}
+        self._convex: dict[bytes, BoundedSolver] = {}
 
     def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
         """A copy of this fitted model with other weights, sharing its encoding.
@@ -281,11 +281,14 @@ class MCCB:
 
         Returns:
             (T, n) reproduction. With equality constraints only it is the exact
-            KKT solution; with bounds, cvxpy's (Clarabel) to solver tolerance.
+            KKT solution; with bounds, :class:`~mccb.solvers.BoundedSolver`'s,
+            feasible to 1e-9 m and certified within a relative 1e-9 of the
+            optimal objective (``model.last_solve_report`` says by how much).
 
         Raises:
             InvalidInputError: bad points or bounds.
             InfeasibleProblemError: no trajectory meets the constraints.
+            SolverError: the bounded problem was not solved to tolerance.
         """
         self._check_fitted()
         points = self.constraints(start, goal, via)
@@ -294,8 +297,11 @@ class MCCB:
             return self._equality.solve(self.weights_, points.nodes, points.values)
         key = np.asarray(self.weights_, dtype=float).tobytes()
         if key not in self._convex:
-            self._convex[key] = ConvexSolver(self.encoding_.costs, self.weights_)
-        return self._convex[key].solve(points, bounds)
+            self._convex[key] = BoundedSolver(self.encoding_.costs, self.weights_)
+        solver = self._convex[key]
+        X = solver.solve(points, bounds)
+        self.last_solve_report = solver.last_report
+        return X
 
     def cost(self, X) -> np.ndarray:
         """The per-coordinate costs (J_C, J_G, J_L) of a (T, n) trajectory."""

@@ -19,16 +19,17 @@ symmetric positive definite whenever the problem has a unique solution, so a
 banded Cholesky (LAPACK ``pbsv``) solves it in :math:`O(T n^3)`: linear in T.
 Many right-hand sides (one per demonstration) share one factorisation.
 
-**With inequalities** (:class:`ConvexSolver`): cvxpy with Clarabel, on
-:math:`\\sum_c w_c \\lVert M_c x - m_c \\rVert^2` (see :mod:`mccb.objective`). The
-problem is built once per constraint *structure* (which nodes are fixed,
-which bounds are finite, whether a step bound is present) with every value a
-``cp.Parameter``, and cached, so repeated solves do not recompile.
+**With inequalities** (:class:`BoundedSolver`): a primal-dual interior-point
+method whose Newton systems keep the same band, so each iteration is one
+banded Cholesky, and which returns only solutions certified optimal to a
+stated tolerance (a Lagrange-dual lower bound) or raises.
+:class:`ConvexSolver` (cvxpy with Clarabel) is the independent reference.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -37,10 +38,10 @@ from scipy.linalg.lapack import dpbtrf as _pbtrf
 from scipy.linalg.lapack import dpbtrs as _pbtrs
 
 from mccb.constraints import Bounds, PointConstraints
-from mccb.exceptions import InfeasibleProblemError
+from mccb.exceptions import InfeasibleProblemError, SolverError
 from mccb.objective import CoordinateCost
 
-__all__ = ["EqualitySolver", "ConvexSolver", "lower_band"]
+__all__ = ["EqualitySolver", "BoundedSolver", "SolveReport", "ConvexSolver", "lower_band"]
 
 
 def lower_band(H: sp.spmatrix, bandwidth: int) -> np.ndarray:
@@ -169,7 +170,12 @@ class EqualitySolver:
 
 
 class ConvexSolver:
-    """cvxpy solver for reproductions with inequality constraints.
+    """cvxpy solver for reproductions with inequality constraints (the reference).
+
+    :meth:`MCCB.reproduce` uses :class:`BoundedSolver`; this one is kept as an
+    independent implementation for the tests and the benchmark. It accepts only
+    Clarabel's status ``optimal``: at 3,000 nodes and more Clarabel returns
+    ``optimal_inaccurate`` on the RAIL skills, with a wrong objective.
 
     Args:
         costs: The coordinate costs.
@@ -272,9 +278,363 @@ class ConvexSolver:
             problem.solve(**self.solver_options)
         except Exception as exc:  # cvxpy raises SolverError and friends
             raise InfeasibleProblemError(f"the convex solver failed: {exc}") from exc
-        if problem.status not in ("optimal", "optimal_inaccurate") or x.value is None:
+        if problem.status == "optimal_inaccurate":
+            raise SolverError(
+                "cvxpy/Clarabel returned 'optimal_inaccurate': the solution is not optimal to tolerance "
+                "(use BoundedSolver, which MCCB.reproduce does)"
+            )
+        if problem.status != "optimal" or x.value is None:
             raise InfeasibleProblemError(
                 f"no reproduction satisfies the constraints (solver status: {problem.status}); "
                 "relax the bounds or max_step, or move the start, goal or via points"
             )
         return np.asarray(x.value).reshape(self.n_nodes, self.n_dims)
+
+
+@dataclass(frozen=True)
+class SolveReport:
+    """How well a :class:`BoundedSolver` solution meets its optimality conditions.
+
+    All in the problem's own units: metres for the bounds, the objective
+    :math:`J = \\sum_c w_c J_c` of eq. (12) for the gap.
+
+    Attributes:
+        iterations: Interior-point iterations.
+        objective: :math:`J(X)` of the returned trajectory.
+        lower_bound: A certified lower bound on the optimum (Lagrange dual value).
+        relative_gap: ``(objective - lower_bound) / objective``, which bounds how
+            far the objective is above the optimum.
+        max_violation: Largest violation of a bound (metres) or of ``max_step``
+            (metres of step length).
+        stationarity: Largest entry of the scaled Lagrangian gradient.
+    """
+
+    iterations: int
+    objective: float
+    lower_bound: float
+    relative_gap: float
+    max_violation: float
+    stationarity: float
+
+
+class BoundedSolver:
+    """Exact-to-tolerance solver of eqs. (12)-(13) with bounds and a step bound.
+
+    Minimises :math:`f_0(x) = x^\\top H x - 2 g^\\top x` (the objective of
+    eq. 12 less a constant) subject to the fixed nodes, the box
+    :math:`l \\le x \\le u` and the step constraints
+    :math:`\\lVert x_{t+1} - x_t \\rVert^2 \\le s_{\\max}^2`, all convex, by a
+    primal-dual interior-point method with Mehrotra's predictor-corrector
+    (Nocedal & Wright, 2006, Sec. 19.3; Boyd & Vandenberghe, 2004, Sec. 11.7).
+    With slacks :math:`s > 0` and multipliers :math:`\\lambda > 0` for the
+    constraints :math:`f_i(x) \\le 0`, each iteration solves the Newton system
+    reduced to
+
+    .. math:: \\Big(\\nabla^2 f_0 + \\sum_i \\lambda_i \\nabla^2 f_i
+              + J^\\top \\operatorname{diag}(\\lambda / s)\\, J\\Big)\\, \\Delta x = r,
+
+    whose matrix keeps the band of H (a step constraint couples only nodes t
+    and t+1), so it is factorised by banded Cholesky like
+    :class:`EqualitySolver`: :math:`O(T n^3)` per iteration, linear in T. The
+    fixed entries are eliminated as there.
+
+    **Stated tolerance.** A solution is returned only if every bound holds to
+    ``feas_tol`` metres (and every step to ``feas_tol`` metres of length) and
+    the duality gap certifies ``J(x) - J* <= gap_tol * J(x)``: the lower bound is
+    the Lagrange dual function :math:`\\min_x L(x, \\lambda)` at the final
+    multipliers, computed exactly by one more banded solve. Otherwise the
+    solver raises :class:`InfeasibleProblemError` (the constraints cannot be
+    met; the message names the worst one) or :class:`SolverError`.
+
+    Args:
+        costs: The coordinate costs.
+        weights: (C,) weights, fixed for this solver.
+        feas_tol: Largest violation of a bound or step accepted, in metres.
+        gap_tol: Largest certified relative sub-optimality accepted.
+        max_iter: Most interior-point iterations.
+
+    Attributes:
+        last_report: :class:`SolveReport` of the latest solve.
+        n_compiled: Constraint structures prepared (index sets built) so far.
+    """
+
+    def __init__(
+        self,
+        costs: Sequence[CoordinateCost],
+        weights: np.ndarray,
+        feas_tol: float = 1e-9,
+        gap_tol: float = 1e-9,
+        max_iter: int = 100,
+        cache_size: int = 16,
+    ) -> None:
+        self.costs = tuple(costs)
+        self.weights = np.asarray(weights, dtype=float)
+        self.n_nodes = self.costs[0].n_nodes
+        self.n_dims = self.costs[0].n_dims
+        self.feas_tol, self.gap_tol, self.max_iter = float(feas_tol), float(gap_tol), int(max_iter)
+        self.cache_size = cache_size
+        T, n = self.n_nodes, self.n_dims
+        H = sum(w * c.H for w, c in zip(self.weights, self.costs)).tocsr()
+        bw_h = int(np.max(np.abs(H.tocoo().row - H.tocoo().col))) if H.nnz else 0
+        self.bandwidth = max(bw_h, 2 * n - 1)
+        # scale the objective so that its Hessian has a unit mean diagonal (conditioning only)
+        self._sigma = 1.0 / max(float(np.mean(H.diagonal())), 1e-300)
+        self._H = H
+        self._band_f0 = 2.0 * self._sigma * lower_band(H, self.bandwidth)
+        self._g = sum(w * c.g for w, c in zip(self.weights, self.costs))
+        self._const = float(sum(w * (c.m @ c.m) for w, c in zip(self.weights, self.costs)))
+        # flat positions in band storage of the step blocks: diagonal blocks (p >= q) and the
+        # block below the diagonal (node t+1 against node t), for nodes t = 0 .. T-1
+        N = T * n
+        p, q = np.tril_indices(n)
+        self._diag_pq = (p, q)
+        self._diag_flat = ((p - q)[None, :] * N + np.arange(T)[:, None] * n + q[None, :])  # (T, n(n+1)/2)
+        P, Q = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+        self._off_pq = (P.ravel(), Q.ravel())
+        self._off_flat = ((n + P - Q).ravel()[None, :] * N + np.arange(T)[:, None] * n + Q.ravel()[None, :])
+        self._structures: OrderedDict = OrderedDict()
+        self.n_compiled = 0
+        self.last_report: SolveReport | None = None
+
+    # ----------------------------------------------------------- structure
+    def _structure(self, points: PointConstraints, bounds: Bounds) -> dict:
+        """Index sets of one constraint structure (cached)."""
+        T, n = self.n_nodes, self.n_dims
+        lo, hi = bounds.lower.reshape(-1), bounds.upper.reshape(-1)
+        fixed = np.zeros(T * n, dtype=bool)
+        fixed[(points.nodes[:, None] * n + np.arange(n)).reshape(-1)] = True
+        fixed |= lo == hi  # a free entry with equal bounds is fixed too
+        key = (fixed.tobytes(), np.isfinite(lo).tobytes(), np.isfinite(hi).tobytes(), bounds.max_step is not None)
+        if key in self._structures:
+            self._structures.move_to_end(key)
+            return self._structures[key]
+        N, bw = T * n, self.bandwidth
+        fixed_idx = np.flatnonzero(fixed)
+        # band entries ab[i, j] that couple a fixed entry (row j + i or column j)
+        i = np.arange(bw + 1)[:, None]
+        cols = np.concatenate([np.broadcast_to(fixed_idx, (bw + 1, len(fixed_idx))), fixed_idx[None, :] - i], axis=None)
+        offs = np.concatenate([np.broadcast_to(i, (bw + 1, len(fixed_idx))), np.broadcast_to(i, (bw + 1, len(fixed_idx)))], axis=None)
+        ok = (cols >= 0) & (cols + offs < N)
+        zero_flat = np.unique(offs[ok] * N + cols[ok])
+        node_fixed = fixed.reshape(T, n).all(axis=1)
+        steps = np.flatnonzero(~(node_fixed[:-1] & node_fixed[1:])) if bounds.max_step is not None else np.zeros(0, int)
+        s = dict(
+            fixed=fixed,
+            fixed_idx=fixed_idx,
+            zero_flat=zero_flat,
+            up_idx=np.flatnonzero(np.isfinite(hi) & ~fixed),
+            lo_idx=np.flatnonzero(np.isfinite(lo) & ~fixed),
+            steps=steps,
+        )
+        self._structures[key] = s
+        self.n_compiled += 1
+        while len(self._structures) > self.cache_size:
+            self._structures.popitem(last=False)
+        return s
+
+    # ------------------------------------------------------------- algebra
+    def _factor(self, ab: np.ndarray, st: dict) -> np.ndarray:
+        ab.reshape(-1)[st["zero_flat"]] = 0.0
+        ab[0, st["fixed_idx"]] = 1.0
+        factor, info = _pbtrf(ab, lower=1)
+        if info != 0:
+            raise InfeasibleProblemError(
+                f"the reproduction problem has no unique solution with weights {self.weights.tolist()}: "
+                "give a positive weight to a coordinate that the constraints determine"
+            )
+        return factor
+
+    def _solve(self, factor: np.ndarray, rhs: np.ndarray, st: dict) -> np.ndarray:
+        rhs = rhs.copy()
+        rhs[st["fixed"]] = 0.0
+        x, info = _pbtrs(factor, rhs, lower=1)
+        if info != 0:  # pragma: no cover - only on an invalid argument
+            raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
+        return x
+
+    def _add_steps(self, ab: np.ndarray, steps: np.ndarray, A: np.ndarray) -> None:
+        """Add the blocks [[A, -A], [-A, A]] of nodes (t, t+1) for each step t to the band."""
+        flat = ab.reshape(-1)
+        p, q = self._diag_pq
+        flat[self._diag_flat[steps]] += A[:, p, q]
+        flat[self._diag_flat[steps + 1]] += A[:, p, q]
+        P, Q = self._off_pq
+        flat[self._off_flat[steps]] -= A[:, P, Q]
+
+    # --------------------------------------------------------------- solve
+    def solve(self, points: PointConstraints, bounds: Bounds) -> np.ndarray:
+        """Minimiser under fixed points and bounds, shape (T, n).
+
+        Raises:
+            InfeasibleProblemError: the constraints cannot all be met (the
+                message names the one violated most at the last iterate).
+            SolverError: the tolerance was not reached in ``max_iter`` iterations.
+        """
+        bounds.check_points(points)
+        st = self._structure(points, bounds)
+        T, n = self.n_nodes, self.n_dims
+        N = T * n
+        lo, hi = bounds.lower.reshape(-1), bounds.upper.reshape(-1)
+        up_idx, lo_idx, steps, fixed = st["up_idx"], st["lo_idx"], st["steps"], st["fixed"]
+        x = np.zeros(N)
+        x[(points.nodes[:, None] * n + np.arange(n)).reshape(-1)] = points.values.reshape(-1)
+        eq = fixed & (lo == hi)
+        x[eq] = lo[eq]
+        sig, H, g = self._sigma, self._H, self._g
+
+        def grad_f0(x):
+            return 2.0 * sig * (H @ x - g)
+
+        # start: the minimiser without inequalities (one Newton step, f0 is quadratic)
+        f0_factor = self._factor(self._band_f0.copy(), st)
+        x = x - self._solve(f0_factor, grad_f0(x), st)
+        n_up, n_lo, n_st = len(up_idx), len(lo_idx), len(steps)
+        m = n_up + n_lo + n_st
+        if m == 0:
+            self.last_report = SolveReport(0, self._objective(x), self._objective(x), 0.0, 0.0, 0.0)
+            return x.reshape(T, n)
+        # constraint scaling: lengths by L (box), squared steps by rho^2
+        span = np.ptp(self.costs[0].mean, axis=0) if self.costs[0].mean.shape[1] == n else np.ones(n)
+        L = max(float(np.max(span)), 1e-9)
+        rho = bounds.max_step if bounds.max_step is not None else 1.0
+
+        all_steps = n_st == T - 1
+
+        def diff(x):
+            Xn = x.reshape(T, n)
+            return Xn[1:] - Xn[:-1] if all_steps else Xn[steps + 1] - Xn[steps]
+
+        def constraints(x):
+            f = np.empty(m)
+            f[:n_up] = (x[up_idx] - hi[up_idx]) / L
+            f[n_up : n_up + n_lo] = (lo[lo_idx] - x[lo_idx]) / L
+            d = diff(x)
+            f[n_up + n_lo :] = np.einsum("ti,ti->t", d, d) / rho**2 - 1.0
+            return f, d
+
+        def jt(v, d):
+            """J^T v (N,), J the constraint Jacobian."""
+            out = np.zeros(N)
+            out[up_idx] += v[:n_up] / L
+            out[lo_idx] -= v[n_up : n_up + n_lo] / L
+            if n_st:
+                G = (2.0 / rho**2) * v[n_up + n_lo :, None] * d
+                o = out.reshape(T, n)
+                if all_steps:
+                    o[:-1] -= G
+                    o[1:] += G
+                else:  # distinct indices: no repeated updates
+                    o[steps] -= G
+                    o[steps + 1] += G
+            return out
+
+        def jv(dx, d):
+            """J dx (m,)."""
+            out = np.empty(m)
+            out[:n_up] = dx[up_idx] / L
+            out[n_up : n_up + n_lo] = -dx[lo_idx] / L
+            out[n_up + n_lo :] = (2.0 / rho**2) * np.einsum("ti,ti->t", d, diff(dx))
+            return out
+
+        def hessian(lam, w, d, rank_one=True):
+            """Band of grad^2 f0 + sum lam_i grad^2 f_i (+ J^T diag(w) J)."""
+            ab = self._band_f0.copy()
+            if rank_one:
+                ab[0, up_idx] += w[:n_up] / L**2  # distinct indices
+                ab[0, lo_idx] += w[n_up : n_up + n_lo] / L**2
+            if n_st:
+                ls = lam[n_up + n_lo :]
+                A = (2.0 / rho**2) * ls[:, None, None] * np.eye(n)[None]
+                if rank_one:
+                    A = A + (4.0 / rho**4) * w[n_up + n_lo :, None, None] * d[:, :, None] * d[:, None, :]
+                self._add_steps(ab, steps, A)
+            return ab
+
+        f, d = constraints(x)
+        # slacks and multipliers start small (the constraints are scaled to O(1)): fewest
+        # iterations on the RAIL skills at 100 to 10,000 nodes among 1, 0.1, 1e-2, 1e-3, 1e-4
+        s = np.maximum(-f, 1e-2)
+        lam = np.full(m, 1e-2)
+        tau = 0.995  # fraction of the step to the boundary
+        args = (st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds)
+        for it in range(1, self.max_iter + 1):
+            r_d = grad_f0(x) + jt(lam, d)
+            r_d[fixed] = 0.0
+            r_p = f + s
+            mu = float(s @ lam) / m
+            viol = max(float(np.max(f[: n_up + n_lo], initial=-np.inf)) * L,
+                       float(np.max(np.sqrt(np.maximum(f[n_up + n_lo :] + 1.0, 0.0)) - 1.0, initial=-np.inf)) * rho)
+            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * self._objective(x):
+                out = self._certify(x, lam, f, d, it - 1, *args, final=False)
+                if out is not None:
+                    return out
+            factor = self._factor(hessian(lam, lam / s, d), st)
+
+            def direction(r_c):
+                dx = self._solve(factor, -r_d + jt((r_c - lam * r_p) / s, d), st)
+                ds = -r_p - jv(dx, d)
+                dl = (-r_c - lam * ds) / s
+                return dx, ds, dl
+
+            def max_step(v, dv):
+                neg = dv < 0
+                return min(1.0, float(np.min(-v[neg] / dv[neg]))) if np.any(neg) else 1.0
+
+            dx, ds, dl = direction(s * lam)  # predictor (affine scaling)
+            a = min(max_step(s, ds), max_step(lam, dl))
+            mu_aff = float((s + a * ds) @ (lam + a * dl)) / m
+            sigma_c = (mu_aff / mu) ** 3 if mu > 0 else 0.0
+            dx, ds, dl = direction(s * lam + ds * dl - sigma_c * mu)  # corrector
+            a = min(1.0, tau * min(max_step(s, ds), max_step(lam, dl)))
+            x, s, lam = x + a * dx, s + a * ds, lam + a * dl
+            f, d = constraints(x)
+            s = np.maximum(s, 1e-300)
+            if not np.all(np.isfinite(x)) or np.max(lam) > 1e14:
+                break
+        return self._certify(x, lam, f, d, it, *args, final=True)
+
+    def _objective(self, x: np.ndarray) -> float:
+        return float(x @ (self._H @ x) - 2.0 * self._g @ x + self._const)
+
+    def _certify(self, x, lam, f, d, it, st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds,
+                 final):
+        """The solution if it meets the stated tolerances; else None, or (``final``) an error."""
+        T, n = self.n_nodes, self.n_dims
+        violation_up = (x[up_idx] - bounds.upper.reshape(-1)[up_idx]) if n_up else np.zeros(0)
+        violation_lo = (bounds.lower.reshape(-1)[lo_idx] - x[lo_idx]) if n_lo else np.zeros(0)
+        step_len = np.sqrt(np.einsum("ti,ti->t", d, d)) if len(steps) else np.zeros(0)
+        violation_st = step_len - rho if len(steps) else np.zeros(0)
+        viol = np.concatenate([violation_up, violation_lo, violation_st])
+        worst = int(np.argmax(viol))
+        max_viol = float(viol[worst])
+        if not np.all(np.isfinite(x)) or max_viol > self.feas_tol:
+            if not final:
+                return None
+            if worst < n_up or worst < n_up + n_lo:
+                k = (up_idx[worst] if worst < n_up else lo_idx[worst - n_up])
+                what = (f"the {'upper' if worst < n_up else 'lower'} bound at node {k // n}, axis {k % n}")
+            else:
+                what = f"max_step={rho:.6g} between nodes {steps[worst - n_up - n_lo]} and {steps[worst - n_up - n_lo] + 1}"
+            raise InfeasibleProblemError(
+                f"no reproduction meets the bounds: after {it} interior-point iterations {what} is still "
+                f"violated by {max_viol:.3g}; relax the bounds or max_step, or move the start, goal or via points"
+            )
+        lam = np.maximum(lam, 0.0)
+        # Lagrange dual function at lam: L(x, lam) - 1/2 r^T (grad^2 L)^-1 r, a lower bound on the optimum
+        r = grad_f0(x) + jt(lam, d)
+        r[st["fixed"]] = 0.0
+        factor = self._factor(hessian(lam, None, d, rank_one=False), st)
+        newton = self._solve(factor, r, st)
+        lagrangian = self._sigma * (self._objective(x) - self._const) + float(lam @ f)
+        dual = (lagrangian - 0.5 * float(r @ newton)) / self._sigma + self._const
+        objective = self._objective(x)
+        gap = max(objective - dual, 0.0) / max(objective, 1e-300)
+        if not gap <= self.gap_tol and not final:
+            return None
+        self.last_report = SolveReport(it, objective, dual, gap, max(max_viol, 0.0), float(np.max(np.abs(r))))
+        if not gap <= self.gap_tol:
+            raise SolverError(
+                f"the interior-point method stopped after {it} iterations with a certified relative gap of "
+                f"{gap:.3g} (tolerance {self.gap_tol:.3g}); the problem may be badly scaled"
+            )
+        return x.reshape(T, n)
