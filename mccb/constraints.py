@@ -20,7 +20,7 @@ import numpy as np
 
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
 
-__all__ = ["PointConstraints", "Bounds", "ViaPoints"]
+__all__ = ["PointConstraints", "Bounds", "ViaPoints", "batch_points"]
 
 #: Via points: a mapping {node: point} or a sequence of (node, point) pairs.
 ViaPoints = Union[Mapping[int, Sequence[float]], Sequence[tuple[int, Sequence[float]]], None]
@@ -91,6 +91,72 @@ class PointConstraints:
         nodes = np.array(sorted(chosen), dtype=int)
         values = np.array([chosen[k][0] for k in nodes]).reshape(len(nodes), n_dims)
         return cls(nodes=nodes, values=values)
+
+
+def batch_points(starts, goals, via, n_nodes: int, n_dims: int) -> tuple[np.ndarray, np.ndarray]:
+    """Point constraints of a batch of B reproductions that share their nodes.
+
+    Args:
+        starts, goals: (B, n) positions of node 0 and node T-1.
+        via: None, ``{node: points}`` with points of shape (B, n) (or (n,), the
+            same for all), or a sequence of B mappings ``{node: point}`` with
+            the same nodes.
+
+    Returns:
+        ``nodes`` (m,) sorted and ``values`` (B, m, n).
+
+    Raises:
+        InvalidInputError: wrong shapes, non-finite values, a node outside
+            [0, T-1], mappings with different nodes, or two different points
+            at one node.
+    """
+    S = _batch_array(starts, None, n_dims, "starts")
+    B = S.shape[0]
+    G = _batch_array(goals, B, n_dims, "goals")
+    if via is None:
+        via = {}
+    if not isinstance(via, Mapping):
+        rows = list(via)
+        if len(rows) != B:
+            raise InvalidInputError(f"via must hold one mapping per reproduction ({B}), got {len(rows)}")
+        keys = [sorted(int(k) for k in r) for r in rows]
+        if any(k != keys[0] for k in keys):
+            raise InvalidInputError("every reproduction of a batch needs via points at the same nodes; "
+                                    "group them by via nodes or call reproduce() for each")
+        via = {k: np.stack([np.asarray(r[k], dtype=float) for r in rows]) for k in keys[0]} if B else {}
+    items: dict[int, np.ndarray] = {}
+    for node, points in via.items():
+        if isinstance(node, (bool, np.bool_)) or int(node) != node:
+            raise InvalidInputError(f"a via node must be an integer index, got {node!r}")
+        node = int(node)
+        if not 0 <= node <= n_nodes - 1:
+            raise InvalidInputError(f"via node {node} is outside [0, {n_nodes - 1}]")
+        items[node] = _batch_array(points, B, n_dims, f"via points at node {node}")
+    for node, given, name in ((0, S, "starts"), (n_nodes - 1, G, "goals")):
+        if node in items:
+            bad = np.flatnonzero(np.any(np.abs(items[node] - given) > 1e-12, axis=1))
+            if len(bad):
+                raise InvalidInputError(f"node {node} is given two different points in reproduction {bad[0]}: "
+                                        f"{name} and a via point")
+        items[node] = given
+    nodes = np.array(sorted(items), dtype=int)
+    values = np.stack([items[k] for k in nodes], axis=1) if B else np.zeros((0, len(nodes), n_dims))
+    return nodes, values
+
+
+def _batch_array(value, B: int | None, n_dims: int, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{what} must be numbers of shape (B, {n_dims})") from exc
+    if B is not None and a.shape == (n_dims,):
+        a = np.broadcast_to(a, (B, n_dims))
+    if a.ndim != 2 or a.shape[1] != n_dims or (B is not None and a.shape[0] != B):
+        want = f"({'B' if B is None else B}, {n_dims})"
+        raise InvalidInputError(f"{what} must have shape {want}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"{what} must be finite; row {np.argwhere(~np.isfinite(a))[0][0]} is not")
+    return a
 
 
 @dataclass(frozen=True)

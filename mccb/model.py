@@ -22,12 +22,13 @@ from typing import Sequence
 import numpy as np
 
 from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
-from mccb.constraints import Bounds, PointConstraints, ViaPoints
+from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
 from mccb.solvers import BoundedSolver, EqualitySolver
+from mccb.threads import single_threaded
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
@@ -187,7 +188,15 @@ class MCCB:
 
         Returns:
             self
+
+        Numerical libraries run on one thread meanwhile (:func:`mccb.threads.single_threaded`),
+        so the fit's time does not depend on the machine's load and its result not on the
+        thread count.
         """
+        with single_threaded():
+            return self._fit(D, via_nodes)
+
+    def _fit(self, D, via_nodes: Sequence[int] | None) -> "MCCB":
         coords = self._coordinates()
         self._check_params(len(coords))
         D = check_demonstrations(D)
@@ -299,9 +308,35 @@ class MCCB:
         if key not in self._convex:
             self._convex[key] = BoundedSolver(self.encoding_.costs, self.weights_)
         solver = self._convex[key]
-        X = solver.solve(points, bounds)
+        with single_threaded():
+            X = solver.solve(points, bounds)
         self.last_solve_report = solver.last_report
         return X
+
+    def reproduce_batch(self, starts, goals, via=None) -> np.ndarray:
+        """Many reproductions with the same via nodes, sharing one factorisation.
+
+        Equivalent to ``np.stack([self.reproduce(s, g, v) for ...])`` (equality
+        constraints only), but the banded KKT matrix is factorised once and
+        all right-hand sides go through one pair of triangular solves.
+
+        Args:
+            starts, goals: (B, n) positions of node 0 and node T-1.
+            via: ``{node: points}`` with points (B, n) (or (n,) shared by all),
+                or a sequence of B mappings ``{node: point}`` with the same nodes.
+
+        Returns:
+            (B, T, n) reproductions.
+
+        Raises:
+            InvalidInputError: bad shapes or points, mappings with different nodes.
+        """
+        self._check_fitted()
+        nodes, values = batch_points(starts, goals, via, self.n_nodes_, self.n_dims_)
+        if len(values) == 0:
+            return np.zeros((0, self.n_nodes_, self.n_dims_))
+        with single_threaded():
+            return self._equality.solve(self.weights_, nodes, values)
 
     def cost(self, X) -> np.ndarray:
         """The per-coordinate costs (J_C, J_G, J_L) of a (T, n) trajectory."""

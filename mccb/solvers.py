@@ -159,7 +159,23 @@ class EqualitySolver:
         values = np.asarray(values, dtype=float)
         single = values.ndim == 2
         V = (values[None] if single else values).reshape(-1 if values.ndim == 3 else 1, len(nodes) * self.n_dims).T
-        factor, columns, rhs0, fixed_idx, d = self._prepare(weights, nodes)
+        entry = self._prepare(weights, nodes)
+        factor, columns, rhs0, fixed_idx, d = entry[:5]
+        if V.shape[1] > 2 * len(fixed_idx):
+            # many right-hand sides: x = x0 + Z v is affine in the fixed values; Z costs
+            # len(fixed_idx) solves once, then the batch is one matrix product
+            if len(entry) == 5:
+                unit = -columns.copy()
+                unit[fixed_idx, np.arange(len(fixed_idx))] = d
+                base = rhs0.copy()
+                Z, info = _pbtrs(factor, np.column_stack([base, unit]), lower=1)
+                entry = entry + (Z[:, 0].copy(), np.ascontiguousarray(Z[:, 1:]))
+                self._factors[(weights.tobytes(), nodes.tobytes())] = entry
+            x0, Z = entry[5], entry[6]
+            X = (Z @ V).T
+            X += x0
+            X = X.reshape(-1, self.n_nodes, self.n_dims)
+            return X[0] if single else X
         rhs = rhs0[:, None] - columns @ V
         rhs[fixed_idx] = d * V
         x, info = _pbtrs(factor, rhs, lower=1)
@@ -307,6 +323,9 @@ class SolveReport:
         max_violation: Largest violation of a bound (metres) or of ``max_step``
             (metres of step length).
         stationarity: Largest entry of the scaled Lagrangian gradient.
+        rounding_floor: The double-precision floor of J relative to J (see
+            :meth:`BoundedSolver._floor`); the gap is accepted below
+            ``gap_tol + rounding_floor``.
     """
 
     iterations: int
@@ -315,6 +334,7 @@ class SolveReport:
     relative_gap: float
     max_violation: float
     stationarity: float
+    rounding_floor: float = 0.0
 
 
 class BoundedSolver:
@@ -340,7 +360,9 @@ class BoundedSolver:
 
     **Stated tolerance.** A solution is returned only if every bound holds to
     ``feas_tol`` metres (and every step to ``feas_tol`` metres of length) and
-    the duality gap certifies ``J(x) - J* <= gap_tol * J(x)``: the lower bound is
+    the duality gap certifies ``J(x) - J* <= gap_tol * J(x)`` (plus the
+    double-precision floor of J, :meth:`_floor`, negligible unless a coordinate
+    has a near-zero covariance): the lower bound is
     the Lagrange dual function :math:`\\min_x L(x, \\lambda)` at the final
     multipliers, computed exactly by one more banded solve. Otherwise the
     solver raises :class:`InfeasibleProblemError` (the constraints cannot be
@@ -564,7 +586,7 @@ class BoundedSolver:
             mu = float(s @ lam) / m
             viol = max(float(np.max(f[: n_up + n_lo], initial=-np.inf)) * L,
                        float(np.max(np.sqrt(np.maximum(f[n_up + n_lo :] + 1.0, 0.0)) - 1.0, initial=-np.inf)) * rho)
-            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * self._objective(x):
+            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * self._objective(x) + self._floor(x):
                 out = self._certify(x, lam, f, d, it - 1, *args, final=False)
                 if out is not None:
                     return out
@@ -593,8 +615,20 @@ class BoundedSolver:
                 break
         return self._certify(x, lam, f, d, it, *args, final=True)
 
+    def _floor(self, x: np.ndarray) -> float:
+        """Double-precision floor of J near x: 4 sum_i H_ii (eps x_i)^2.
+
+        Moving each x_i by one unit in the last place changes J by about
+        sum_i H_ii (eps x_i)^2, so no gap below this can be certified, or even
+        evaluated. It is negligible on the RAIL skills (below 1e-20 of J) unless
+        a coordinate has a near-zero covariance, as for a perfectly repeated
+        motion: there one-ulp changes of x were seen to move J by 10-35 %.
+        """
+        return 4.0 * float(self._H.diagonal() @ (np.finfo(float).eps * x) ** 2)
+
     def _objective(self, x: np.ndarray) -> float:
-        return float(x @ (self._H @ x) - 2.0 * self._g @ x + self._const)
+        """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
+        return float(sum(w * c.value(x.reshape(self.n_nodes, self.n_dims)) for w, c in zip(self.weights, self.costs)))
 
     def _certify(self, x, lam, f, d, it, st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds,
                  final):
@@ -625,16 +659,21 @@ class BoundedSolver:
         r[st["fixed"]] = 0.0
         factor = self._factor(hessian(lam, None, d, rank_one=False), st)
         newton = self._solve(factor, r, st)
-        lagrangian = self._sigma * (self._objective(x) - self._const) + float(lam @ f)
-        dual = (lagrangian - 0.5 * float(r @ newton)) / self._sigma + self._const
+        # J(x) - min_x L(x, lam) = -lam^T f(x) + r^T (grad^2 L)^-1 r / 2, formed directly:
+        # J(x) and the dual value are both large, their difference would cancel
         objective = self._objective(x)
-        gap = max(objective - dual, 0.0) / max(objective, 1e-300)
-        if not gap <= self.gap_tol and not final:
+        gap_abs = max((-float(lam @ f) + 0.5 * float(r @ newton)) / self._sigma, 0.0)
+        dual = objective - gap_abs
+        gap = gap_abs / max(objective, 1e-300)
+        floor = self._floor(x)
+        ok = gap_abs <= self.gap_tol * objective + floor
+        if not ok and not final:
             return None
-        self.last_report = SolveReport(it, objective, dual, gap, max(max_viol, 0.0), float(np.max(np.abs(r))))
-        if not gap <= self.gap_tol:
+        self.last_report = SolveReport(it, objective, dual, gap, max(max_viol, 0.0), float(np.max(np.abs(r))),
+                                       floor / max(objective, 1e-300))
+        if not ok:
             raise SolverError(
                 f"the interior-point method stopped after {it} iterations with a certified relative gap of "
-                f"{gap:.3g} (tolerance {self.gap_tol:.3g}); the problem may be badly scaled"
+                f"{gap:.3g} (tolerance {self.gap_tol:.3g}, rounding floor {floor / max(objective, 1e-300):.3g})"
             )
         return x.reshape(T, n)

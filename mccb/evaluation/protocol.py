@@ -297,9 +297,12 @@ def run_skill(task: SkillTask) -> SkillResult:
         fitted, auto, full = fit_methods(D, methods, via_nodes)
         if auto is not None:
             weights.append(_weight_record(task, auto, None))
-        for j in range(N):
-            start, goal, via = constraints_of(D[j], via_nodes)
-            for m in methods:
+        for m in methods:
+            if isinstance(fitted[m], MCCB):  # every demonstration under its own points, one factorisation
+                reproductions[m][:] = fitted[m].reproduce_batch(D[:, 0], D[:, -1], {k: D[:, k] for k in via_nodes})
+                continue
+            for j in range(N):
+                start, goal, via = constraints_of(D[j], via_nodes)
                 reproductions[m][j] = fitted[m].reproduce(start, goal, via)
     else:
         for j in range(N):
