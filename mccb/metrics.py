@@ -309,63 +309,77 @@ def _windowed_dtw(
     B, TY, _ = Ys.shape
     TX = X.shape[0]
     W = int(np.max(hi - lo))
+    P = W + 2  # a stored row: inf, the W window cells, inf (cells outside any window read inf)
     ar = np.arange(W)
-    pad = np.full((B, 2 * W + 2), np.inf)  # the previous row, shifted by one, inf around it
-    flat = pad.reshape(-1)
-    # flat index in ``pad`` of the cell above each window column, for each row
-    base = (np.arange(B) * (2 * W + 2))[:, None] + ar + 1
-    shift = np.zeros((B, TX), dtype=np.intp)
-    shift[:, 1:] = lo[:, 1:] - lo[:, :-1]
-    D = np.full((B, W), np.inf)
-    if want_path:
-        arg = np.empty((B, TX, W), dtype=np.int32)
-        diag = np.empty((B, TX, W), dtype=bool)
+    # two rows of D in turn, row-major layouts (row, pair, column): per-row slices are contiguous
+    Dall = np.full((2, B, P), np.inf)
+    flat = Dall.reshape(-1)
+    if want_path:  # what the backtrack needs, one bit per cell
+        attained = np.empty((TX, B, W), dtype=bool)
+        diag = np.empty((TX, B, W), dtype=bool)
+    b_off = (np.arange(B) * P)[None, :, None]
+    loT, hiT = lo.T, hi.T  # (TX, B)
+    Yd = [np.ascontiguousarray(Ys[:, :, d]) for d in range(Ys.shape[2])]
+    b_rows = np.arange(B)[None, :, None]
     chunk = max(1, min(512, _COST_CELLS // (B * W)))
-    for i0 in range(0, TX, chunk):  # local costs and their row sums, a chunk of rows at a time
+    for i0 in range(0, TX, chunk):  # local costs, their row sums and gather indices, a chunk of rows at a time
         i1 = min(i0 + chunk, TX)
-        cols = lo[:, i0:i1, None] + ar
-        invalid = cols >= hi[:, i0:i1, None]
-        diff = Ys[np.arange(B)[:, None, None], np.minimum(cols, TY - 1)] - X[None, i0:i1, None, :]
-        C = np.sqrt(np.einsum("brwn,brwn->brw", diff, diff))
+        cols = loT[i0:i1, :, None] + ar  # (rows, B, W)
+        invalid = cols >= hiT[i0:i1, :, None]
+        cols = np.minimum(cols, TY - 1)
+        C = np.zeros(cols.shape)
+        for d, Y in enumerate(Yd):
+            e = Y[b_rows, cols]
+            e -= X[i0:i1, d, None, None]
+            e *= e
+            C += e
+        np.sqrt(C, out=C)
         C[invalid] = 0.0
         S = np.cumsum(C, axis=2)
         C[invalid] = np.inf  # no path through a cell outside the window
         S_out = S.copy()
         S_out[invalid] = np.inf
+        # cell (i, j) reads row i-1 at j (up) and j - 1 (diagonal): stored column j - lo[i-1] + 1
+        rows = np.arange(i0, i1)
+        rel = (loT[i0:i1] - loT[np.maximum(rows - 1, 0)])[:, :, None] + ar
+        base = b_off + (((rows - 1) % 2) * B * P)[:, None, None]
+        up_at = base + np.minimum(rel + 1, P - 1)
+        dg_at = base + np.minimum(rel, P - 1)
         for r in range(i1 - i0):
             i = i0 + r
             if i == 0:
                 a = np.full((B, W), np.inf)
-                a[:, 0] = C[:, 0, 0]
-                d = np.zeros((B, W), dtype=bool)
+                a[:, 0] = C[0, :, 0]
+                if want_path:
+                    diag[0] = False
             else:
-                pad[:, 1 : W + 1] = D
-                idx = base + shift[:, i : i + 1]
-                up = flat.take(idx)
-                dg = flat.take(idx - 1)
-                d = dg <= up  # the diagonal wins ties
-                a = C[:, r] + np.minimum(up, dg)
-            v = a - S[:, r]
+                up = flat.take(up_at[r])
+                dg = flat.take(dg_at[r])
+                if want_path:
+                    np.less_equal(dg, up, out=diag[i])  # the diagonal wins ties
+                a = np.minimum(up, dg)
+                a += C[r]
+            v = a - S[r]
             m = np.minimum.accumulate(v, axis=1)
-            D = S_out[:, r] + m
+            np.add(S_out[r], m, out=Dall[i % 2, :, 1 : W + 1])
             if want_path:
-                # the path enters row i at the last k <= j where the running minimum was (re)attained
-                arg[:, i] = np.maximum.accumulate(np.where(v <= m, ar, -1), axis=1)
-                diag[:, i] = d
-    dist = D[np.arange(B), hi[:, -1] - 1 - lo[:, -1]]
+                np.less_equal(v, m, out=attained[i])  # the running minimum is (re)attained at k
+    b = np.arange(B)
+    dist = Dall[(TX - 1) % 2, b, hi[:, -1] - lo[:, -1]]
     if not want_path:
         return dist, None
-    ranges = np.empty((B, TX, 2), dtype=np.intp)
+    # backtrack: the path enters row i at the last k <= j where the running minimum was attained
+    ranges = np.empty((TX, B, 2), dtype=np.intp)
     j = hi[:, -1] - 1 - lo[:, -1]  # window position of the current cell
-    b = np.arange(B)
+    rev = ar[::-1]
     for i in range(TX - 1, -1, -1):
-        k = arg[b, i, j]
-        ranges[:, i, 0] = k + lo[:, i]
-        ranges[:, i, 1] = j + lo[:, i]
+        hit = attained[i] & (ar <= j[:, None])
+        k = rev[np.argmax(hit[:, ::-1], axis=1)]
+        ranges[i, :, 0] = k + loT[i]
+        ranges[i, :, 1] = j + loT[i]
         if i:
-            col = k + lo[:, i] - diag[b, i, k]  # column of the cell in row i - 1
-            j = col - lo[:, i - 1]
-    return dist, ranges
+            j = k + loT[i] - loT[i - 1] - diag[i, b, k]  # window position in row i - 1
+    return dist, ranges.transpose(1, 0, 2)
 
 
 def _full_window(TX: int, TY: int, B: int = 1) -> tuple[IntArray, IntArray]:
@@ -402,8 +416,10 @@ def _project(ranges: IntArray, TX: int, TY: int, factor: int, radius: int) -> tu
     return lo.astype(np.intp), hi.astype(np.intp)
 
 
-#: Default search radius (fine nodes) of :func:`multiscale_dtw_ranges`.
-DTW_RADIUS = 16
+#: Default search radius (fine nodes) of :func:`multiscale_dtw_ranges`. With it (and the
+#: coarsening factor 8) the paths of the RAIL skills at 1,000 and 3,000 nodes are the exact
+#: DTW paths (all 30 pairs); radii 4 and 16, factors 2 and 4 gave the same paths.
+DTW_RADIUS = 8
 #: Grids at most this long (in both directions) are solved exactly.
 EXACT_DTW_NODES = 256
 
@@ -412,7 +428,7 @@ def multiscale_dtw_ranges(
     X: FloatArray,
     Ys: FloatArray,
     radius: int = DTW_RADIUS,
-    factor: int = 4,
+    factor: int = 8,
     exact_nodes: int = EXACT_DTW_NODES,
 ) -> tuple[FloatArray, IntArray]:
     r"""Warping paths of ``X`` against each of ``Ys`` (B, T_Y, n), coarse to fine.

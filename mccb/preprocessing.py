@@ -81,11 +81,14 @@ def _aligned(reference: np.ndarray, Xs: np.ndarray, radius: int) -> np.ndarray:
     _, ranges = multiscale_dtw_ranges(reference, Xs, radius=radius)
     lengths = ranges[:, :, 1] - ranges[:, :, 0] + 1  # (B, T_ref) samples matched to each node
     out = np.empty((Xs.shape[0], len(reference), Xs.shape[2]))
+    rows = np.arange(len(reference))
     for b in range(Xs.shape[0]):
         # the path's cells, row by row; each row's samples are one contiguous run
         ends = np.cumsum(lengths[b])
         cols = np.arange(ends[-1]) - np.repeat(ends - lengths[b] - ranges[b, :, 0], lengths[b])
-        out[b] = np.add.reduceat(Xs[b][cols], ends - lengths[b], axis=0) / lengths[b][:, None]
+        acc = np.zeros((len(reference), Xs.shape[2]))
+        np.add.at(acc, np.repeat(rows, lengths[b]), Xs[b][cols])  # summed in path order, as before
+        out[b] = acc / lengths[b][:, None].astype(float)
     return out
 
 
