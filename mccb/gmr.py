@@ -69,6 +69,12 @@ class GaussianMixtureRegression:
             (scikit-learn's default, seeded by ``random_state``).
         random_state: Seed for scikit-learn.
         max_iter: Most EM iterations.
+        max_em_samples: If set, EM runs on at most this many samples, evenly
+            thinned (every k-th; the standardisation still uses all). EM costs
+            O(samples) per iteration, so a cap makes the GMM fit constant in T.
+            Default None (all samples): on RAIL picking at 10,000 nodes a cap of
+            6,000 cut the GMM fits from about 2.5 s to 0.9 s but moved alpha
+            enough that the alpha search took 2,158 evaluations instead of 490.
 
     Attributes:
         priors_: (K,) mixing weights :math:`\\pi^k`.
@@ -84,12 +90,14 @@ class GaussianMixtureRegression:
         init: str = "time",
         random_state: int | None = 0,
         max_iter: int = 200,
+        max_em_samples: int | None = None,
     ) -> None:
         self.n_components = n_components
         self.reg_covar = reg_covar
         self.init = init
         self.random_state = random_state
         self.max_iter = max_iter
+        self.max_em_samples = max_em_samples
 
     def fit(self, t: np.ndarray, Y: np.ndarray) -> "GaussianMixtureRegression":
         """Fit the joint GMM on samples (t_i, y_i).
@@ -118,6 +126,10 @@ class GaussianMixtureRegression:
         scale = Z.std(axis=0)
         scale[scale <= 0] = 1.0
         Zs = (Z - center) / scale
+        if self.max_em_samples is not None and len(Zs) > self.max_em_samples:
+            Zs = Zs[:: -(-len(Zs) // int(self.max_em_samples))]  # every k-th sample, k = ceil(M / max)
+            if len(np.unique(Zs[:, 0])) < K:
+                raise InvalidInputError(f"max_em_samples={self.max_em_samples} leaves fewer than {K} distinct times")
 
         kwargs: dict = {}
         if self.init == "time":

@@ -82,9 +82,8 @@ class EqualitySolver:
         self.bandwidth = self._bandwidth()
         self._bands = np.stack([lower_band(c.H, self.bandwidth) for c in self.costs])  # (C, bw+1, nT)
         N = self.n_nodes * self.n_dims
-        # Row j + i of band entry ab[i, j]; indexes a fixed-node mask padded by the bandwidth.
-        self._partner = np.arange(N)[None, :] + np.arange(self.bandwidth + 1)[:, None]
         self._g = np.stack([c.g for c in self.costs])  # (C, nT)
+        self._patterns: dict = {}
 
     def _bandwidth(self) -> int:
         bw = 0
@@ -94,18 +93,38 @@ class EqualitySolver:
                 bw = max(bw, int(np.max(np.abs(C.row - C.col))))
         return bw
 
-    def _columns(self, ab: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """Dense columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``."""
+    def _columns(self, ab: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Non-zeros of the columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``.
+
+        Returns (rows, columns, values): ``H[rows[i], idx[columns[i]]] = values[i]``.
+        """
         N, bw = ab.shape[1], self.bandwidth
         offsets = np.arange(-bw, bw + 1)[:, None]  # row - column
         rows = idx[None, :] + offsets  # (2 bw + 1, k)
         ok = (rows >= 0) & (rows < N)
         # H[c + o, c] = ab[o, c] below the diagonal and ab[-o, c + o] above it.
         band_col = np.where(offsets >= 0, idx[None, :], rows)
-        out = np.zeros((N, len(idx)))
         cols = np.broadcast_to(np.arange(len(idx)), rows.shape)
-        out[rows[ok], cols[ok]] = ab[np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]
-        return out
+        vals = ab[np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]
+        return rows[ok], cols[ok], vals
+
+    def _pattern(self, nodes: np.ndarray) -> tuple:
+        """Fixed entries of these nodes and the band entries that couple to them (cached)."""
+        key = nodes.tobytes()
+        if key not in self._patterns:
+            n, N, bw = self.n_dims, self.n_nodes * self.n_dims, self.bandwidth
+            fixed_idx = (nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
+            fixed = np.zeros(N, dtype=bool)
+            fixed[fixed_idx] = True
+            i = np.arange(bw + 1)[:, None]
+            cols = np.concatenate([np.broadcast_to(fixed_idx, (bw + 1, len(fixed_idx))), fixed_idx[None, :] - i],
+                                  axis=None)
+            offs = np.concatenate([np.broadcast_to(i, (bw + 1, len(fixed_idx)))] * 2, axis=None)
+            ok = (cols >= 0) & (cols + offs < N)  # ab[i, j] couples rows j + i and j
+            self._patterns[key] = (fixed_idx, fixed, np.unique(offs[ok] * N + cols[ok]))
+            while len(self._patterns) > 4 * self.cache_size:
+                self._patterns.pop(next(iter(self._patterns)))
+        return self._patterns[key]
 
     def _prepare(self, weights: np.ndarray, nodes: np.ndarray) -> tuple:
         """Factorise the reduced system for these weights and fixed nodes."""
@@ -113,17 +132,12 @@ class EqualitySolver:
         if key in self._factors:
             self._factors.move_to_end(key)
             return self._factors[key]
-        n, N = self.n_dims, self.n_nodes * self.n_dims
         ab = (weights @ self._bands.reshape(len(weights), -1)).reshape(self._bands.shape[1:])
-        fixed = np.zeros(N + self.bandwidth, dtype=bool)
-        fixed_idx = (nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
-        fixed[fixed_idx] = True
+        fixed_idx, fixed, zero_flat = self._pattern(nodes)
         columns = self._columns(ab, fixed_idx)  # H_{:,C}, read off the band before it is modified
-        columns[fixed_idx] = 0.0
         d = float(np.mean(ab[0])) or 1.0
-        ab[fixed[:N][None, :] | fixed[self._partner]] = 0.0  # ab[i, j] couples rows j + i and j
-        fixed = fixed[:N]
-        ab[0, fixed] = d
+        ab.reshape(-1)[zero_flat] = 0.0
+        ab[0, fixed_idx] = d
         factor, info = _pbtrf(ab, lower=1)  # LAPACK banded Cholesky
         if info != 0:
             raise InfeasibleProblemError(
@@ -165,7 +179,10 @@ class EqualitySolver:
             # many right-hand sides: x = x0 + Z v is affine in the fixed values; Z costs
             # len(fixed_idx) solves once, then the batch is one matrix product
             if len(entry) == 5:
-                unit = -columns.copy()
+                rows, cols, vals = columns
+                unit = np.zeros((len(rhs0), len(fixed_idx)))
+                np.subtract.at(unit, (rows, cols), vals)
+                unit[fixed_idx] = 0.0
                 unit[fixed_idx, np.arange(len(fixed_idx))] = d
                 base = rhs0.copy()
                 Z, info = _pbtrs(factor, np.column_stack([base, unit]), lower=1)
@@ -176,8 +193,10 @@ class EqualitySolver:
             X += x0
             X = X.reshape(-1, self.n_nodes, self.n_dims)
             return X[0] if single else X
-        rhs = rhs0[:, None] - columns @ V
-        rhs[fixed_idx] = d * V
+        rows, cols, vals = columns
+        rhs = np.repeat(rhs0[:, None], V.shape[1], axis=1)
+        np.subtract.at(rhs, rows, vals[:, None] * V[cols])  # - H_{:,C} v, only near the fixed entries
+        rhs[fixed_idx] = d * V  # (the columns' rows at fixed entries are overwritten here)
         x, info = _pbtrs(factor, rhs, lower=1)
         if info != 0:  # pragma: no cover - only on an invalid argument
             raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
