@@ -421,6 +421,7 @@ class BoundedSolver:
         # scale the objective so that its Hessian has a unit mean diagonal (conditioning only)
         self._sigma = 1.0 / max(float(np.mean(H.diagonal())), 1e-300)
         self._H = H
+        self._H_diag = H.diagonal()
         self._band_f0 = 2.0 * self._sigma * lower_band(H, self.bandwidth)
         self._g = sum(w * c.g for w, c in zip(self.weights, self.costs))
         self._const = float(sum(w * (c.m @ c.m) for w, c in zip(self.weights, self.costs)))
@@ -495,6 +496,17 @@ class BoundedSolver:
 
     def _add_steps(self, ab: np.ndarray, steps: np.ndarray, A: np.ndarray) -> None:
         """Add the blocks [[A, -A], [-A, A]] of nodes (t, t+1) for each step t to the band."""
+        n, T = self.n_dims, self.n_nodes
+        if len(steps) == T - 1:  # every step: strided slices of the band rows
+            Ad = np.zeros((T, n, n))
+            Ad[:-1] += A
+            Ad[1:] += A
+            for p in range(n):
+                for q in range(p + 1):
+                    ab[p - q, q::n] += Ad[:, p, q]
+                for q in range(n):
+                    ab[n + p - q, q::n][: T - 1] -= A[:, p, q]
+            return
         flat = ab.reshape(-1)
         p, q = self._diag_pq
         flat[self._diag_flat[steps]] += A[:, p, q]
@@ -540,6 +552,8 @@ class BoundedSolver:
         rho = bounds.max_step if bounds.max_step is not None else 1.0
 
         all_steps = n_st == T - 1
+        eye = np.eye(n)[None]
+        J0 = self._objective(x)  # the optimum without inequalities: a lower bound on J*
 
         def diff(x):
             Xn = x.reshape(T, n)
@@ -585,7 +599,7 @@ class BoundedSolver:
                 ab[0, lo_idx] += w[n_up : n_up + n_lo] / L**2
             if n_st:
                 ls = lam[n_up + n_lo :]
-                A = (2.0 / rho**2) * ls[:, None, None] * np.eye(n)[None]
+                A = (2.0 / rho**2) * ls[:, None, None] * eye
                 if rank_one:
                     A = A + (4.0 / rho**4) * w[n_up + n_lo :, None, None] * d[:, :, None] * d[:, None, :]
                 self._add_steps(ab, steps, A)
@@ -605,7 +619,7 @@ class BoundedSolver:
             mu = float(s @ lam) / m
             viol = max(float(np.max(f[: n_up + n_lo], initial=-np.inf)) * L,
                        float(np.max(np.sqrt(np.maximum(f[n_up + n_lo :] + 1.0, 0.0)) - 1.0, initial=-np.inf)) * rho)
-            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * self._objective(x) + self._floor(x):
+            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * J0 + self._floor(x):
                 out = self._certify(x, lam, f, d, it - 1, *args, final=False)
                 if out is not None:
                     return out
@@ -643,7 +657,7 @@ class BoundedSolver:
         a coordinate has a near-zero covariance, as for a perfectly repeated
         motion: there one-ulp changes of x were seen to move J by 10-35 %.
         """
-        return 4.0 * float(self._H.diagonal() @ (np.finfo(float).eps * x) ** 2)
+        return 4.0 * float(self._H_diag @ (np.finfo(float).eps * x) ** 2)
 
     def _objective(self, x: np.ndarray) -> float:
         """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
