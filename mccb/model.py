@@ -316,9 +316,12 @@ class MCCB:
     def reproduce_batch(self, starts, goals, via=None) -> np.ndarray:
         """Many reproductions with the same via nodes, sharing one factorisation.
 
-        Equivalent to ``np.stack([self.reproduce(s, g, v) for ...])`` (equality
-        constraints only), but the banded KKT matrix is factorised once and
-        all right-hand sides go through one pair of triangular solves.
+        Equal to ``np.stack([self.reproduce(s, g, v) for ...])`` to rounding
+        (1e-13 m on RAIL picking; equality constraints only), but the banded
+        KKT matrix is factorised once. The solution is affine in the fixed
+        points, :math:`x = x_0 + Z v`; past twice as many trajectories as fixed
+        entries, Z is formed once (one solve per fixed entry) and the batch is
+        one matrix product: about 2 us per trajectory at 100 nodes.
 
         Args:
             starts, goals: (B, n) positions of node 0 and node T-1.
