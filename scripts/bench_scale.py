@@ -168,11 +168,15 @@ def main() -> int:
             points = model.constraints(start, goal, via)
             bnds = Bounds.from_user(lower, None, step, T, 3)
             cvx.solve(points, bnds)  # compile once
-            t_cvx, Xc = timed(lambda: cvx.solve(points, bnds), 3)
+            pairs = [(timed(lambda: cvx.solve(points, bnds), 1), timed(bounded, 1)) for _ in range(7)]  # interleaved
+            t_cvx = statistics.median(p[0][0] for p in pairs)
+            t_ours = statistics.median(p[1][0] for p in pairs)
+            Xc = pairs[0][0][1]
             J = lambda X: float(model.cost(X) @ model.weights_)  # noqa: E731
-            ratios["bounded"] = t_cvx / t_bnd
+            ratios["bounded"] = t_cvx / t_ours
             ref_lines.append(f"  cvxpy/Clarabel bounded reproduce (compiled), T=1000: {t_cvx * 1e3:.1f} ms; "
-                             f"BoundedSolver {t_bnd * 1e3:.1f} ms -> {ratios['bounded']:.1f}x faster (target >= 10x); "
+                             f"BoundedSolver {t_ours * 1e3:.1f} ms (7 interleaved runs each) -> "
+                             f"{ratios['bounded']:.1f}x faster (target >= 10x); "
                              f"objective {J(Xb):.6f} vs cvxpy {J(Xc):.6f}")
         if T == 100:
             rng = np.random.default_rng(0)
