@@ -123,15 +123,23 @@ def test_step_bound_at_3000_nodes_meets_the_kkt_conditions(long_problem):
     assert residual < 1e-6 * np.max(np.abs(grad[free]))  # stationarity with lambda >= 0
 
 
-def test_small_problem_agrees_with_clarabel(rail_dir):
+@pytest.mark.parametrize("side", ["lower", "upper", "both"])
+def test_small_problem_agrees_with_clarabel(rail_dir, side):
     model, points, lower, step = _model(rail_dir, 100)
-    bounds = Bounds.from_user(lower, None, step, 100, 3)
+    free = model.reproduce(points.values[0], points.values[-1], dict(zip(points.nodes[1:-1], points.values[1:-1])))
+    upper = np.full((100, 3), np.inf)
+    upper[10:30, 1] = free[10:30, 1] - 0.005  # push a stretch of the y-axis down by 5 mm
+    lo, hi = {"lower": (lower, None), "upper": (None, upper), "both": (lower, upper)}[side]
+    bounds = Bounds.from_user(lo, hi, step, 100, 3)
     ours = BoundedSolver(model.encoding_.costs, model.weights_)
     X = ours.solve(points, bounds)
     Y = ConvexSolver(model.encoding_.costs, model.weights_).solve(points, bounds)
     assert _objective(ours, X) <= _objective(ours, Y) * (1 + 1e-9)
     assert _objective(ours, X) == pytest.approx(_objective(ours, Y), rel=1e-7)
     assert np.max(np.abs(X - Y)) < 1e-5
+    if hi is not None:
+        assert np.all(X[10:30, 1] <= upper[10:30, 1] + 1e-9)
+        assert np.max(X[10:30, 1] - upper[10:30, 1]) > -1e-6  # the bound is active
     # same inputs, fresh solver: identical output
     np.testing.assert_array_equal(X, BoundedSolver(model.encoding_.costs, model.weights_).solve(points, bounds))
 
