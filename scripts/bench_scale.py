@@ -21,7 +21,9 @@ multiscale DTW paths equal the exact ones at 1,000 and 3,000 nodes.
 
 Usage: ``python scripts/bench_scale.py [--rail-dir DIR] [--sizes 100,1000,3000,10000]``.
 Exits 1 if a target is missed. Timings on a shared machine drift; the load
-average is printed at the start and the end.
+average is printed at the start and the end, and the CPU time of this process
+beside the wall time of preprocess and fit (on a busy machine the wall time
+includes the time the process waited for a core).
 """
 
 from __future__ import annotations
@@ -51,13 +53,19 @@ from bench_core import fresh_cvxpy_reproduction  # noqa: E402  (the reference of
 STAGES = ("preprocess", "fit", "reproduce", "bounded")
 
 
-def timed(fn, repeat: int) -> tuple[float, object]:
-    times, out = [], None
+CPU: dict[int, dict[str, float]] = {}  # T -> stage -> median CPU seconds of this process
+
+
+def timed(fn, repeat: int, cpu_key: tuple[int, str] | None = None) -> tuple[float, object]:
+    times, cpus, out = [], [], None
     for _ in range(repeat):
         gc.collect()
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    if cpu_key is not None:
+        CPU.setdefault(cpu_key[0], {})[cpu_key[1]] = statistics.median(cpus)
     return statistics.median(times), out
 
 
@@ -119,10 +127,10 @@ def main() -> int:
     for T in sizes:
         rep = 5 if T <= 1000 else 3 if T <= 3000 else 1
         via_nodes = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
-        t_pre, D = timed(lambda: mccb.preprocess(raw, n_nodes=T), rep)
+        t_pre, D = timed(lambda: mccb.preprocess(raw, n_nodes=T), rep, (T, "preprocess"))
         m_pre = peak_memory(lambda: mccb.preprocess(raw, n_nodes=T))
         fit = lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes)  # noqa: E731
-        t_fit, model = timed(fit, max(1, rep // 2))
+        t_fit, model = timed(fit, max(1, rep // 2), (T, "fit"))
         m_fit = peak_memory(fit)
         start, goal = D[0, 0], D[0, -1]
         new_via = {round(0.5 * (T - 1)): D[1, round(0.5 * (T - 1))]}
@@ -191,8 +199,8 @@ def main() -> int:
             ratios["batch"] = t_fresh / (t_batch / B)
             ref_lines.append(f"  reproduce_batch, T=100, B={B}: {t_batch / B * 1e6:.2f} us per trajectory; fresh "
                              f"cvxpy problem per call {t_fresh * 1e3:.2f} ms -> {ratios['batch']:.0f}x (target >= 1000x)")
-        print(f"  T={T:>6} done: preprocess {t_pre:.3f} s, fit {t_fit:.3f} s, reproduce {t_rep * 1e3:.2f} ms, "
-              f"bounded {t_bnd * 1e3:.1f} ms", flush=True)
+        print(f"  T={T:>6} done: preprocess {t_pre:.3f} s (CPU {CPU[T]['preprocess']:.3f} s), fit {t_fit:.3f} s "
+              f"(CPU {CPU[T]['fit']:.3f} s), reproduce {t_rep * 1e3:.2f} ms, bounded {t_bnd * 1e3:.1f} ms", flush=True)
 
     print()
     head = "".join(f"{'T=' + format(T, ','):>20}" for T in sizes)
