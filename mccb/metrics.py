@@ -321,10 +321,13 @@ def _windowed_dtw(
     loT, hiT = lo.T, hi.T  # (TX, B)
     Yd = [np.ascontiguousarray(Ys[:, :, d]) for d in range(Ys.shape[2])]
     b_rows = np.arange(B)[None, :, None]
-    chunk = max(1, min(512, _COST_CELLS // (B * W)))
+    chunk = max(1, min(64, _COST_CELLS // (B * W)))
+    filled = [W, W]  # columns of each stored row that may hold finite values
     for i0 in range(0, TX, chunk):  # local costs, their row sums and gather indices, a chunk of rows at a time
         i1 = min(i0 + chunk, TX)
-        cols = loT[i0:i1, :, None] + ar  # (rows, B, W)
+        Wc = int(np.max(hiT[i0:i1] - loT[i0:i1]))  # this chunk's widest window
+        arc = ar[:Wc]
+        cols = loT[i0:i1, :, None] + arc  # (rows, B, Wc)
         invalid = cols >= hiT[i0:i1, :, None]
         cols = np.minimum(cols, TY - 1)
         C = np.zeros(cols.shape)
@@ -341,14 +344,14 @@ def _windowed_dtw(
         S_out[invalid] = np.inf
         # cell (i, j) reads row i-1 at j (up) and j - 1 (diagonal): stored column j - lo[i-1] + 1
         rows = np.arange(i0, i1)
-        rel = (loT[i0:i1] - loT[np.maximum(rows - 1, 0)])[:, :, None] + ar
+        rel = (loT[i0:i1] - loT[np.maximum(rows - 1, 0)])[:, :, None] + arc
         base = b_off + (((rows - 1) % 2) * B * P)[:, None, None]
         up_at = base + np.minimum(rel + 1, P - 1)
         dg_at = base + np.minimum(rel, P - 1)
         for r in range(i1 - i0):
             i = i0 + r
             if i == 0:
-                a = np.full((B, W), np.inf)
+                a = np.full((B, Wc), np.inf)
                 a[:, 0] = C[0, :, 0]
                 if want_path:
                     diag[0] = False
@@ -356,14 +359,18 @@ def _windowed_dtw(
                 up = flat.take(up_at[r])
                 dg = flat.take(dg_at[r])
                 if want_path:
-                    np.less_equal(dg, up, out=diag[i])  # the diagonal wins ties
+                    np.less_equal(dg, up, out=diag[i, :, :Wc])  # the diagonal wins ties
                 a = np.minimum(up, dg)
                 a += C[r]
             v = a - S[r]
             m = np.minimum.accumulate(v, axis=1)
-            np.add(S_out[r], m, out=Dall[i % 2, :, 1 : W + 1])
+            buf = i % 2
+            if filled[buf] > Wc:  # a wider row was stored here: its cells past this width must read inf
+                Dall[buf, :, Wc + 1 :] = np.inf
+            filled[buf] = Wc
+            np.add(S_out[r], m, out=Dall[buf, :, 1 : Wc + 1])
             if want_path:
-                np.less_equal(v, m, out=attained[i])  # the running minimum is (re)attained at k
+                np.less_equal(v, m, out=attained[i, :, :Wc])  # the running minimum is (re)attained at k
     b = np.arange(B)
     dist = Dall[(TX - 1) % 2, b, hi[:, -1] - lo[:, -1]]
     if not want_path:

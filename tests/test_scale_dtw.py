@@ -93,3 +93,22 @@ def test_preprocess_is_deterministic_and_rejects_a_bad_radius():
     for bad in (0, -3, 2.5, True):
         with pytest.raises(ValueError, match="radius"):
             mccb.preprocess([ref, *Ys], n_nodes=500, radius=bad)
+
+
+def test_multiscale_path_with_pauses_is_the_exact_path():
+    # pauses make some rows' windows much wider than others: the row storage is reused
+    # across chunks of different widths
+    T = 2000
+    ref, Ys = _warped_curves(T, 2, seed=5)
+    idx = np.arange(T)
+    for b, (at, length) in enumerate([(300, 250), (1200, 400)]):
+        slow = np.concatenate([idx[:at], np.full(length, at), idx[at : T - length]])
+        Ys[b] = Ys[b][slow]
+    dist, ranges = multiscale_dtw_ranges(ref, Ys)
+    assert np.max(ranges[:, :, 1] - ranges[:, :, 0]) > 100  # a long horizontal run
+    for b in range(len(Ys)):
+        path, exact = dtw_path(ref, Ys[b])
+        rows = np.repeat(np.arange(T), ranges[b, :, 1] - ranges[b, :, 0] + 1)
+        cols = np.concatenate([np.arange(k, j + 1) for k, j in ranges[b]])
+        np.testing.assert_array_equal(np.c_[rows, cols], path)
+        assert dist[b] == pytest.approx(exact, rel=1e-12)
