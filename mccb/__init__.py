@@ -26,6 +26,7 @@ from mccb.exceptions import (
     MCCBError,
     MissingDependencyError,
     ModelFileError,
+    SolverError,
     NotFittedError,
 )
 from mccb.model import MCCB, PRESETS
@@ -63,4 +64,5 @@ __all__ = [
     "InfeasibleProblemError",
     "ModelFileError",
     "MissingDependencyError",
+    "SolverError",
 ]

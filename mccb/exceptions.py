@@ -30,6 +30,10 @@ class ModelFileError(MCCBError, ValueError):
     """A saved model file is missing, corrupt, truncated or not an mccb model."""
 
 
+class SolverError(MCCBError, RuntimeError):
+    """A numerical solver stopped without reaching its stated tolerance."""
+
+
 class MissingDependencyError(MCCBError, ImportError):
     """An optional dependency is not installed; the message names the extra that brings it."""
 

@@ -23,12 +23,13 @@ import numpy as np
 from sklearn.base import BaseEstimator
 
 from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
-from mccb.constraints import Bounds, PointConstraints, ViaPoints
+from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
-from mccb.solvers import ConvexSolver, EqualitySolver
+from mccb.solvers import BoundedSolver, EqualitySolver
+from mccb.threads import single_threaded
 from mccb.validation import check_positive_float, check_positive_int, check_via_nodes
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
@@ -194,7 +195,15 @@ class MCCB(BaseEstimator):
 
         Returns:
             self
+
+        Numerical libraries run on one thread meanwhile (:func:`mccb.threads.single_threaded`),
+        so the fit's time does not depend on the machine's load and its result not on the
+        thread count.
         """
+        with single_threaded():
+            return self._fit(D, via_nodes)
+
+    def _fit(self, D, via_nodes: Sequence[int] | None) -> "MCCB":
         coords = self._coordinates()
         self._check_params(len(coords))
         D = check_demonstrations(D)
@@ -225,7 +234,7 @@ class MCCB(BaseEstimator):
 
     def _init_solvers(self) -> None:
         self._equality = EqualitySolver(self.encoding_.costs)
-        self._convex: dict[bytes, ConvexSolver] = {}
+        self._convex: dict[bytes, BoundedSolver] = {}
 
     def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
         """A copy of this fitted model with other weights, sharing its encoding.
@@ -289,11 +298,14 @@ class MCCB(BaseEstimator):
 
         Returns:
             (T, n) reproduction. With equality constraints only it is the exact
-            KKT solution; with bounds, cvxpy's (Clarabel) to solver tolerance.
+            KKT solution; with bounds, :class:`~mccb.solvers.BoundedSolver`'s,
+            feasible to 1e-9 m and certified within a relative 1e-9 of the
+            optimal objective (``model.last_solve_report`` says by how much).
 
         Raises:
             InvalidInputError: bad points or bounds.
             InfeasibleProblemError: no trajectory meets the constraints.
+            SolverError: the bounded problem was not solved to tolerance.
         """
         self._check_fitted()
         points = self.constraints(start, goal, via)
@@ -302,8 +314,40 @@ class MCCB(BaseEstimator):
             return self._equality.solve(self.weights_, points.nodes, points.values)
         key = np.asarray(self.weights_, dtype=float).tobytes()
         if key not in self._convex:
-            self._convex[key] = ConvexSolver(self.encoding_.costs, self.weights_)
-        return self._convex[key].solve(points, bounds)
+            self._convex[key] = BoundedSolver(self.encoding_.costs, self.weights_)
+        solver = self._convex[key]
+        with single_threaded():
+            X = solver.solve(points, bounds)
+        self.last_solve_report = solver.last_report
+        return X
+
+    def reproduce_batch(self, starts, goals, via=None) -> np.ndarray:
+        """Many reproductions with the same via nodes, sharing one factorisation.
+
+        Equal to ``np.stack([self.reproduce(s, g, v) for ...])`` to rounding
+        (1e-13 m on RAIL picking; equality constraints only), but the banded
+        KKT matrix is factorised once. The solution is affine in the fixed
+        points, :math:`x = x_0 + Z v`; past twice as many trajectories as fixed
+        entries, Z is formed once (one solve per fixed entry) and the batch is
+        one matrix product: about 2 us per trajectory at 100 nodes.
+
+        Args:
+            starts, goals: (B, n) positions of node 0 and node T-1.
+            via: ``{node: points}`` with points (B, n) (or (n,) shared by all),
+                or a sequence of B mappings ``{node: point}`` with the same nodes.
+
+        Returns:
+            (B, T, n) reproductions.
+
+        Raises:
+            InvalidInputError: bad shapes or points, mappings with different nodes.
+        """
+        self._check_fitted()
+        nodes, values = batch_points(starts, goals, via, self.n_nodes_, self.n_dims_)
+        if len(values) == 0:
+            return np.zeros((0, self.n_nodes_, self.n_dims_))
+        with single_threaded():
+            return self._equality.solve(self.weights_, nodes, values)
 
     def cost(self, X) -> np.ndarray:
         """The per-coordinate costs (J_C, J_G, J_L) of a (T, n) trajectory."""
