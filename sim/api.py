@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -47,14 +47,18 @@ class TrackResult:
     layout: SkillLayout
     scene: Scene
     rollout: Rollout
+    #: Per-tick paths and contact forces (:mod:`sim.traces`), when ``trace=True``.
+    trace: dict[str, Any] | None = None
 
 
 def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] | None = None, *,
           layout: SkillLayout | None = None, duration: float | None = None,
           video: str | Path | None = None, report: str | Path | None = None,
-          camera: str = "front", robot_xml: str | Path | None = None, via_tolerance: float = 0.01,
+          camera: str | None = None, robot_xml: str | Path | None = None, via_tolerance: float = 0.01,
           width: int = 640, height: int = 480, fps: int = 30,
-          tracker_config: TrackerConfig | None = None) -> TrackResult:
+          tracker_config: TrackerConfig | None = None,
+          caption: dict[str, Any] | None = None, trace: bool = False,
+          on_tick: Callable[[int, float, Rollout], None] | None = None) -> TrackResult:
     """Track the tool path ``X`` with the Panda in a skill's scene and validate it.
 
     Args:
@@ -69,11 +73,16 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
             0.12 m/s, at least 2 s).
         video: write an MP4 of the rollout here.
         report: write the JSON report here.
-        camera: camera name for the video (``front``, ``side``, ``top``).
+        camera: camera name for the video (``front``, ``side``, ``top``); default the
+            skill's ``default_camera`` (the view that shows its contacts).
         robot_xml: a Panda MJCF (e.g. Menagerie's); default the embedded model.
         via_tolerance: via point hit tolerance (m).
         width, height, fps: video format.
         tracker_config: tracker parameters.
+        caption: what the video's caption names besides skill, robot and time:
+            ``{"scene": k (0-based), "n_scenes": K, "method": name}`` (any may be left out).
+        trace: record per-tick paths and contact forces (``result.trace``, see :mod:`sim.traces`).
+        on_tick: also called as ``on_tick(k, t, rollout)`` after every control tick (e.g. progress).
 
     Raises:
         InvalidInputError (a ``ValueError``): bad trajectory, via nodes, skill, camera,
@@ -98,6 +107,7 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
     timed_skill = TimedTrajectory(X, duration)
     scene = Scene(layout, robot_xml=robot_xml)
     renderer = None
+    camera = camera if camera is not None else layout.default_camera
     if video is not None:
         from sim.render import VideoRenderer
 
@@ -106,16 +116,24 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
     tracker = Tracker(scene, tracker_config)
     timed_base = TimedTrajectory(layout.frame.to_base(X), timed_skill.duration)
     monitor = layout.monitor(scene)
-    on_tick = None
+    listeners = [] if on_tick is None else [on_tick]
     if renderer is not None:
         renderer.set_paths(planned=timed_base.nodes, via_targets=layout.frame.to_base(targets),
                            via_windows=[_window(timed_skill, n) for n in nodes], tolerance=via_tolerance)
-        on_tick = renderer.on_tick
+        renderer.set_caption(**(caption or {}))
+        listeners.insert(0, renderer.on_tick)
+    recorder = None
+    if trace:
+        from sim.traces import TraceRecorder
+
+        recorder = TraceRecorder(scene)
+        listeners.insert(0, recorder.on_tick)
     try:
-        rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=on_tick)
-    finally:
+        rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=_chain(listeners))
+    except BaseException:
         if renderer is not None:
             renderer.close()
+        raise
     success, figures = monitor.result()
     rep = build_report(
         layout=layout, trajectory_skill=X, trajectory=timed_skill, rollout=rollout,
@@ -124,10 +142,30 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
         control_dt=tracker.config.control_dt, robot_model=str(scene.robot.source),
         video=None if video is None else str(video),
     )
+    if renderer is not None:
+        try:
+            renderer.finish(rep)  # hold the last frame with the verdict
+        finally:
+            renderer.close()
     rep["video_frames"] = None if renderer is None else renderer.frames_written
     if report is not None:
         Path(report).write_text(json.dumps(rep, indent=2) + "\n")
-    return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout)
+    return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout,
+                       trace=None if recorder is None else recorder.arrays(rollout, layout))
+
+
+def _chain(listeners):
+    """One ``on_tick`` calling each listener in turn (``None`` when there are none)."""
+    if not listeners:
+        return None
+    if len(listeners) == 1:
+        return listeners[0]
+
+    def on_tick(k, t, rollout):
+        for f in listeners:
+            f(k, t, rollout)
+
+    return on_tick
 
 
 def _window(trajectory: TimedTrajectory, node: int) -> tuple[float, float]:

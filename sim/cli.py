@@ -80,7 +80,8 @@ def build_sim_parser() -> argparse.ArgumentParser:
                        help="seconds to traverse the trajectory (default: from its length at 0.12 m/s)")
     track.add_argument("--video", default=None, metavar="OUT.mp4", help="write an MP4 of the rollout")
     track.add_argument("--report", default=None, metavar="OUT.json", help="write the JSON report")
-    track.add_argument("--camera", default="front", metavar="NAME", help="video camera: front, side or top")
+    track.add_argument("--camera", default=None, metavar="NAME",
+                       help="video camera: front, side or top (default: the skill's, which shows its contacts)")
     track.add_argument("--robot-xml", default=None, metavar="PATH",
                        help="Panda MJCF to use instead of the embedded model (e.g. Menagerie's panda.xml)")
     track.add_argument("--via-tolerance", type=_positive_float, default=0.01, metavar="M",
@@ -109,6 +110,25 @@ def _bar(desc: str):
     from tqdm import tqdm
 
     return lambda total: tqdm(total=total, desc=desc, unit="scene", file=sys.stderr, leave=False)
+
+
+class _tick_bar:
+    """A tqdm bar over a rollout's control ticks on stderr (as ``mccb run``'s), an ``on_tick`` listener."""
+
+    def __init__(self, skill: str):
+        self.desc, self.bar = f"{skill}: rollout", None
+
+    def __call__(self, k: int, t: float, rollout) -> None:
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=len(rollout.times) - 1, desc=self.desc, unit="tick", file=sys.stderr, leave=False)
+        if k:
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run_demonstrate(args: argparse.Namespace) -> int:
@@ -147,7 +167,8 @@ def build_run_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/SKILL)")
     parser.add_argument("--video", choices=("first", "all", "none"), default="first",
                         help="which scenes to film (default: the first)")
-    parser.add_argument("--camera", default="front", help="video camera: front, side or top")
+    parser.add_argument("--camera", default=None,
+                        help="video camera: front, side or top (default: the skill's, which shows its contacts)")
     parser.add_argument("--force", action="store_true", help="replace an earlier run in --out")
     parser.set_defaults(handler=run_job)
     return parser
@@ -156,7 +177,7 @@ def build_run_parser() -> argparse.ArgumentParser:
 def run_job(args: argparse.Namespace) -> int:
     _, scene, skills = _import_simulator()
     skills.layout_class(args.skill)
-    if args.camera not in scene.CAMERAS:
+    if args.camera is not None and args.camera not in scene.CAMERAS:
         raise InvalidInputError(f"unknown camera {args.camera!r}; choose from {', '.join(scene.CAMERAS)}")
     from sim.pipeline import run_skill, summary_table
 
@@ -243,15 +264,16 @@ def run_track(args: argparse.Namespace) -> int:
     CAMERAS, layout_class, track = scene.CAMERAS, skills.layout_class, api.track
 
     layout_class(args.skill)
-    if args.robot_xml is None and args.camera not in CAMERAS:
+    if args.robot_xml is None and args.camera is not None and args.camera not in CAMERAS:
         raise InvalidInputError(f"unknown camera {args.camera!r}; choose from {', '.join(CAMERAS)}")
     X = _load_trajectory(args.trajectory)
 
     result = track(
         X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=args.video,
         report=args.report, camera=args.camera, robot_xml=args.robot_xml, via_tolerance=args.via_tolerance,
-        fps=args.fps, width=args.width, height=args.height,
+        fps=args.fps, width=args.width, height=args.height, on_tick=(progress := _tick_bar(args.skill)),
     )
+    progress.close()
     rep = result.report
     try:
         _print_summary(rep, args)

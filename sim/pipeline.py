@@ -99,7 +99,7 @@ def prepare_output(out: Path, force: bool, markers: Sequence[str]) -> Path:
 
 def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10, seed: int = 0,
               out: str | Path | None = None, video: str = "first", force: bool = False,
-              camera: str = "front", prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
+              camera: str | None = None, prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
               progress: Callable[[str], None] | None = None, bar: Callable[[int], Any] | None = None) -> RunResult:
     """Learn ``skill`` from demonstrations and validate it in ``n_scenes`` new scenes.
 
@@ -111,7 +111,7 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         out: Output folder (default ``runs/<skill>``).
         video: ``"first"`` (the first scene), ``"all"`` or ``"none"``.
         force: Replace an earlier run in ``out``.
-        camera: Video camera.
+        camera: Video camera (default the skill's ``default_camera``).
         prop_range, start_range: Largest prop and start offsets of new scenes (m).
         progress: Called with status lines.
         bar: ``bar(total)`` returns a progress bar with ``update()``/``close()``.

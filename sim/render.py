@@ -11,6 +11,16 @@ Overlays, drawn into the scene each frame (base frame):
 * the via points, spheres of the hit tolerance's radius (at least 12 mm), red until the tool has come
   within the tolerance during the via point's time window, then green.
 
+Text (:class:`Annotator`), drawn on each captured frame with Pillow: a caption band (skill,
+scene k of K, robot, method, sim time), a legend of the overlays, and, once the rollout's
+verdict is known, :meth:`VideoRenderer.finish` holds the last frame for
+:data:`VERDICT_HOLD_S` with the verdict and the first failed check. Pillow on the read-back
+frame rather than MuJoCo's ``mjr_overlay``: :class:`mujoco.Renderer` keeps its
+``MjrContext`` private and reads pixels inside ``render()``, so ``mjr_overlay`` would mean
+re-implementing the renderer's GL read-back; drawing on the numpy frame works on every GL
+backend (EGL, OSMesa), gives antialiased TrueType text (matplotlib's DejaVu Sans, shipped
+with matplotlib, as Pillow is) and is testable on the frame itself.
+
 Example::
 
     from sim.scene import Scene
@@ -40,6 +50,100 @@ VIA_MIN_RADIUS = 0.012
 LINE_WIDTH_PX = 2.0
 #: At most this many segments of the achieved path are drawn.
 MAX_PATH_SEGMENTS = 600
+#: Seconds the last frame is held at the end of a video, showing the verdict.
+VERDICT_HOLD_S = 1.0
+PASS_RGB = (25, 135, 60)
+FAIL_RGB = (200, 35, 30)
+
+
+def _font(size: int, bold: bool = False):
+    """Matplotlib's DejaVu Sans (always installed with matplotlib) at ``size`` px."""
+    import matplotlib
+    from PIL import ImageFont
+
+    name = "DejaVuSans-Bold.ttf" if bold else "DejaVuSans.ttf"
+    return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / name), size)
+
+
+def robot_label(scene: Scene) -> str:
+    """A short name of the scene's robot: its adapter's name, or its MJCF's file name."""
+    robot = scene.robot
+    name = getattr(robot, "name", None) or getattr(getattr(robot, "spec", None), "name", None)
+    if name:
+        return str(name)
+    from sim.resources import asset_path
+
+    try:
+        embedded = Path(robot.source).resolve() == Path(asset_path("panda.xml")).resolve()
+    except Exception:  # noqa: BLE001 - a label only
+        embedded = False
+    return "embedded Panda" if embedded else Path(robot.source).name
+
+
+class Annotator:
+    """Draws the caption band, the legend and the verdict banner on frames (RGB uint8).
+
+    Regions (pixels): the caption band is the top :attr:`band_h` rows; the verdict banner
+    the :attr:`band_h` rows under it; the legend a box in the bottom-left corner,
+    :attr:`legend_box` = ``(x0, y0, x1, y1)``.
+    """
+
+    def __init__(self, width: int, height: int, caption: str, with_via: bool):
+        from PIL import Image, ImageDraw
+
+        self.width, self.height = width, height
+        self.size = max(10, round(height / 32))
+        self.font = _font(self.size)
+        self.bold = _font(self.size, bold=True)
+        self.band_h = round(self.size * 1.7)
+        self.caption = caption
+        layer = Image.new("RGBA", (width, height), (0, 0, 0, 0))
+        draw = ImageDraw.Draw(layer)
+        draw.rectangle((0, 0, width, self.band_h), fill=(0, 0, 0, 150))
+        pad = round(self.size * 0.5)
+        draw.text((pad, self.band_h / 2), caption, font=self.font, fill=(255, 255, 255, 255), anchor="lm")
+        entries = [("line", PLANNED_RGBA, 2, "planned path"), ("line", ACHIEVED_RGBA, 4, "achieved path")]
+        if with_via:
+            entries += [("dot", VIA_MISS_RGBA, 0, "via point, not yet hit"), ("dot", VIA_HIT_RGBA, 0, "via point hit")]
+        row = round(self.size * 1.35)
+        swatch = round(self.size * 1.8)
+        text_w = max(draw.textlength(e[3], font=self.font) for e in entries)
+        box_w = int(pad * 3 + swatch + text_w)
+        box_h = int(pad * 2 + row * len(entries))
+        x0, y1 = pad, height - pad
+        y0 = y1 - box_h
+        self.legend_box = (x0, y0, x0 + box_w, y1)
+        draw.rounded_rectangle(self.legend_box, radius=pad, fill=(0, 0, 0, 140))
+        for i, (kind, rgba, w, label) in enumerate(entries):
+            cy = y0 + pad + row * i + row / 2
+            rgb = tuple(int(255 * c) for c in rgba[:3]) + (255,)
+            sx = x0 + pad
+            if kind == "line":
+                draw.line((sx, cy, sx + swatch, cy), fill=rgb, width=w)
+            else:
+                r = self.size * 0.4
+                draw.ellipse((sx + swatch / 2 - r, cy - r, sx + swatch / 2 + r, cy + r), fill=rgb)
+            draw.text((sx + swatch + pad, cy), label, font=self.font, fill=(255, 255, 255, 255), anchor="lm")
+        self._layer = layer
+
+    def __call__(self, frame: np.ndarray, t: float, verdict: tuple[bool, str] | None = None) -> np.ndarray:
+        from PIL import Image, ImageDraw
+
+        img = Image.fromarray(np.ascontiguousarray(frame)).convert("RGBA")
+        img.alpha_composite(self._layer)
+        draw = ImageDraw.Draw(img)
+        pad = round(self.size * 0.5)
+        draw.text((self.width - pad, self.band_h / 2), f"t = {t:5.2f} s", font=self.font,
+                  fill=(255, 255, 255, 255), anchor="rm")
+        if verdict is not None:
+            ok, text = verdict
+            y0, y1 = self.band_h, 2 * self.band_h
+            draw.rectangle((0, y0, self.width, y1), fill=PASS_RGB if ok else FAIL_RGB)
+            font = self.bold
+            while draw.textlength(text, font=font) > self.width - 2 * pad and len(text) > 8:
+                text = text[:-5] + "..."
+            draw.text((self.width / 2, (y0 + y1) / 2), text, font=font, fill=(255, 255, 255), anchor="mm")
+        return np.asarray(img.convert("RGB"))
 
 
 def _use_backend(name: str) -> None:
@@ -152,10 +256,11 @@ class VideoRenderer:
         fps: frames per second of the video; during a rollout one frame is rendered per
             ``1/fps`` seconds of simulated time.
         camera: a camera name of the scene.
+        annotate: draw the caption, legend and verdict (:class:`Annotator`) on the frames.
     """
 
     def __init__(self, scene: Scene, path: str | Path | None = None, *, width: int = 640,
-                 height: int = 480, fps: int = 30, camera: str = "front"):
+                 height: int = 480, fps: int = 30, camera: str = "front", annotate: bool = True):
         if width < 16 or height < 16 or width % 2 or height % 2:
             raise InvalidInputError(f"video size must be even and at least 16x16 pixels, got {width}x{height}")
         if not (isinstance(fps, int) and fps > 0):
@@ -174,6 +279,37 @@ class VideoRenderer:
         self._via_hit: list[bool] = []
         self._tolerance = 0.01
         self._achieved: list[np.ndarray] = []
+        self.annotate = annotate
+        self._caption: dict = {}
+        self._annotator: Annotator | None = None
+        self._t = 0.0
+        self._last_frame: np.ndarray | None = None
+
+    # -- text ---------------------------------------------------------------------------
+    def set_caption(self, *, scene: int | None = None, n_scenes: int | None = None,
+                    method: str | None = None, robot: str | None = None) -> None:
+        """What the caption names besides the skill: scene ``scene + 1`` of ``n_scenes``, method, robot."""
+        self._caption = {"scene": scene, "n_scenes": n_scenes, "method": method, "robot": robot}
+        self._annotator = None
+
+    def caption_text(self) -> str:
+        """``skill · scene k of K · robot · method`` (parts that are known)."""
+        c = self._caption
+        layout = self.scene.layout
+        parts = [layout.skill if layout is not None else "no skill"]
+        if c.get("scene") is not None:
+            parts.append(f"scene {c['scene'] + 1}" + (f" of {c['n_scenes']}" if c.get("n_scenes") else ""))
+        parts.append(c.get("robot") or robot_label(self.scene))
+        if c.get("method"):
+            parts.append(str(c["method"]))
+        return " \u00b7 ".join(parts)
+
+    def _annotated(self, frame: np.ndarray, verdict: tuple[bool, str] | None = None) -> np.ndarray:
+        if not self.annotate:
+            return frame
+        if self._annotator is None:
+            self._annotator = Annotator(self.width, self.height, self.caption_text(), len(self._via) > 0)
+        return self._annotator(frame, self._t, verdict)
 
     # -- overlays -----------------------------------------------------------------------
     def set_paths(self, planned: np.ndarray, via_targets: np.ndarray | None = None,
@@ -225,10 +361,27 @@ class VideoRenderer:
         """Render the scene's current state with overlays; write it when a path is set."""
         self.renderer.update_scene(self.scene.data, camera=self.camera_id)
         self._draw_overlays()
-        frame = self.renderer.render()
+        frame = self._annotated(self.renderer.render())
+        self._last_frame = frame
         if self.path is not None:
             self._write(frame)
         return frame
+
+    def finish(self, report: dict) -> None:
+        """Hold the last frame for :data:`VERDICT_HOLD_S` showing the report's verdict.
+
+        The banner says ``PASSED``, or ``FAILED`` with the first failed check (name, value,
+        limit; see :func:`sim.verdict_view.verdict_line`). Nothing happens without a path.
+        """
+        if self.path is None or self.renderer is None:
+            return
+        from sim.verdict_view import verdict_line
+
+        self.renderer.update_scene(self.scene.data, camera=self.camera_id)
+        self._draw_overlays()
+        frame = self._annotated(self.renderer.render(), (bool(report.get("success")), verdict_line(report)))
+        for _ in range(max(1, round(VERDICT_HOLD_S * self.fps))):
+            self._write(frame)
 
     def _write(self, frame: np.ndarray) -> None:
         if self._writer is None:
@@ -250,6 +403,7 @@ class VideoRenderer:
             if not self._via_hit[i] and lo - 1e-9 <= t <= hi + 1e-9 and np.linalg.norm(p - target) <= self._tolerance:
                 self._via_hit[i] = True
         if t + 1e-9 >= self._next_t:
+            self._t = t
             self._achieved.append(p.copy())
             self.capture()
             self._next_t += 1.0 / self.fps

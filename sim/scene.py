@@ -50,11 +50,15 @@ FLOOR_Z = -0.75
 #: World (non-arm) contact bits.
 WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 3
 
-#: Named cameras: name -> (position, look-at point), base frame (m).
+#: Named cameras: name -> (position, look-at point), base frame (m). ``front`` faces the
+#: robot across the table; ``side`` looks along ``+y`` at the workspace (contacts at the
+#: props seen from the side); ``top`` looks down steeply from above the table's front-right
+#: corner, so the props stay in view beside the arm instead of under it. Each skill names
+#: its default in ``SkillLayout.default_camera``.
 CAMERAS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
     "front": ((1.90, 0.0, 0.90), (0.40, 0.0, 0.22)),
-    "side": ((0.50, -1.55, 0.60), (0.50, 0.0, 0.15)),
-    "top": ((0.50, 0.0, 1.25), (0.50, 0.0, 0.0)),
+    "side": ((0.50, -1.40, 0.55), (0.48, 0.0, 0.18)),
+    "top": ((1.00, -0.58, 1.25), (0.52, 0.0, 0.08)),
 }
 
 

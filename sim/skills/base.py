@@ -87,6 +87,8 @@ class SkillLayout(abc.ABC):
     frame: ClassVar[TaskFrame]
     #: Number of via points a reproduction must hit in this skill's scenes.
     n_via: ClassVar[int]
+    #: Camera (of :data:`sim.scene.CAMERAS`) a video uses when the user names none.
+    default_camera: ClassVar[str] = "front"
 
     start: Vec3
 

@@ -62,6 +62,7 @@ class PickingLayout(SkillLayout):
     skill: ClassVar[str] = "picking"
     frame: ClassVar[TaskFrame] = TaskFrame(0.0, (0.0, 0.0, 0.0), "Panda base frame")
     n_via: ClassVar[int] = 2
+    default_camera: ClassVar[str] = "front"  # the video camera that shows this skill's contacts
 
     start: Vec3 = (0.45, -0.20, 0.35)
     magnets: tuple[Vec3, Vec3] = ((0.70, -0.05, 0.16), (0.60, 0.08, 0.08))

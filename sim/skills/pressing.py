@@ -56,6 +56,7 @@ class PressingLayout(SkillLayout):
     skill: ClassVar[str] = "pressing"
     frame: ClassVar[TaskFrame] = TaskFrame(np.pi / 2, (0.35, 0.10, 0.10), "object frame of the pegged base")
     n_via: ClassVar[int] = 1
+    default_camera: ClassVar[str] = "side"  # the video camera that shows this skill's contacts
 
     start: Vec3 = (0.0, -0.25, 0.30)
     pegs: tuple[Vec3, Vec3] = ((-0.03, -0.06, 0.0), (0.025, -0.03, -0.01))

@@ -64,6 +64,7 @@ class PushingLayout(SkillLayout):
     skill: ClassVar[str] = "pushing"
     frame: ClassVar[TaskFrame] = TaskFrame(-np.pi / 2, (0.60, 0.35, 0.12), "object frame of the box")
     n_via: ClassVar[int] = 1
+    default_camera: ClassVar[str] = "top"  # the video camera that shows this skill's contacts
 
     start: Vec3 = (0.05, -0.40, 0.20)
     push_end: Vec3 = (0.0, -0.095, -0.04)

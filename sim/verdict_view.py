@@ -1,0 +1,105 @@
+"""The verdict of a sim report as rows a person reads: checks, the first failed one, text.
+
+A report of schema ``mccb.sim.report/2`` lists its verdict under ``checks``, each
+``{"name", "value", "limit", "passed"}``; ``success`` is their conjunction. An older report
+(``mccb.sim.report/1``) has no ``checks``: :func:`checks_of` derives rows from its keys, the
+ones that decided ``success`` then (the task predicate, physics stability) marked as
+counting, and the figures a reader looks for (via-point distances, goal and tracking
+errors, contact forces) as ``informational`` (``counts: False``), so nothing is shown as
+failing the verdict that did not.
+
+Used by the video captions (:mod:`sim.render`) and the HTML report (:mod:`sim.html_report`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+__all__ = ["checks_of", "failed_checks", "first_failed", "format_value", "format_check", "verdict_line"]
+
+
+def _row(name: str, value: Any, limit: Any, passed: bool | None, counts: bool = True) -> dict[str, Any]:
+    return {"name": name, "value": value, "limit": limit, "passed": passed, "counts": counts}
+
+
+def checks_of(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """The report's checks, each with ``name, value, limit, passed, counts``.
+
+    ``counts`` is True for a check the verdict depends on; the rows derived from a
+    report without ``checks`` that did not decide its ``success`` have ``counts: False``.
+    """
+    if isinstance(report.get("checks"), list):
+        return [{**c, "counts": bool(c.get("counts", True))} for c in report["checks"]]
+    rows = []
+    unstable = bool(report.get("unstable"))
+    task_ok = bool(report.get("success")) or unstable  # v1: success = task and not unstable
+    rows.append(_row("task_success", task_ok if not unstable else None, True, task_ok if not unstable else None,
+                     counts=not unstable))
+    rows.append(_row("physics_stable", not unstable, True, not unstable))
+    tol = report.get("via_tolerance_m")
+    for v in report.get("via_points", []):
+        rows.append(_row(f"via_point_{v['node']}", v.get("min_distance_m"), tol, bool(v.get("hit")), counts=False))
+    rows.append(_row("goal_error_m", report.get("goal_error_m"), None, None, counts=False))
+    rows.append(_row("max_tracking_error_m", report.get("max_tracking_error_m"), None, None, counts=False))
+    contacts = report.get("contacts") or {}
+    for key in ("hand_props", "arm_props", "hand_table", "arm_table"):
+        if key in contacts:
+            rows.append(_row(f"max_force_{key}_n", contacts[key].get("max_normal_force_n"), None, None, counts=False))
+    if report.get("unreachable_nodes") is not None:
+        rows.append(_row("unreachable_nodes", len(report["unreachable_nodes"]), 0,
+                         len(report["unreachable_nodes"]) == 0, counts=False))
+    return rows
+
+
+def failed_checks(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """The checks that count and failed, in report order."""
+    return [c for c in checks_of(report) if c["counts"] and c["passed"] is False]
+
+
+def first_failed(report: dict[str, Any]) -> dict[str, Any] | None:
+    """The first failed check that counts, or ``None`` when the verdict passed."""
+    failed = failed_checks(report)
+    return failed[0] if failed else None
+
+
+def format_value(value: Any, name: str = "") -> str:
+    """A value for a person: metres as mm, newtons with a unit, lists shortened."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)):
+        if isinstance(value, float) and not math.isfinite(value):
+            return str(value)
+        metres = name.endswith("_m") or name.startswith("via") or "distance" in name or "error" in name
+        if metres and isinstance(value, float):
+            return f"{value * 1e3:.1f} mm"
+        if name.endswith("_n") or "force" in name:
+            return f"{value:.1f} N"
+        if name.endswith("_rad") or "joint" in name:
+            return f"{value:.4f} rad" if isinstance(value, float) else str(value)
+        return f"{value:.4g}" if isinstance(value, float) else str(value)
+    if isinstance(value, (list, tuple)):
+        text = ", ".join(format_value(v) for v in value[:6])
+        return f"[{text}{', ...' if len(value) > 6 else ''}]"
+    if isinstance(value, dict):
+        return ", ".join(f"{k}: {format_value(v)}" for k, v in list(value.items())[:4])
+    return str(value)
+
+
+def format_check(check: dict[str, Any]) -> str:
+    """``name: value (limit L)``, one line."""
+    name = str(check["name"])
+    text = f"{name}: {format_value(check.get('value'), name)}"
+    if check.get("limit") is not None and not isinstance(check.get("limit"), bool):
+        text += f" (limit {format_value(check['limit'], name)})"
+    return text
+
+
+def verdict_line(report: dict[str, Any]) -> str:
+    """``PASSED`` or ``FAILED: <first failed check>`` (``FAILED`` alone when none counts)."""
+    if report.get("success"):
+        return "PASSED"
+    first = first_failed(report)
+    return "FAILED" if first is None else f"FAILED - {format_check(first)}"
