@@ -9,7 +9,9 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 ``mccb``), the ProMP conditioned on the same points, and the DMP
 (goal-conditioned; via points not enforced, but scored).
 
-Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
+Outputs ``report.html`` (:mod:`sim.html_report`: the matrix method x skill; per-scene
+reports in ``cells/<skill>/<method>/scene_XX.json``, the first failing scene of each cell
+filmed beside them), ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
 mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. One task per
 (skill, method) runs in a process pool; results do not depend on the number
 of workers.
@@ -56,8 +58,9 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
     return str(rail_path(skill, rail_dir))
 
 
-def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
-    skill, method, source, rail_dir, n_scenes, seed = task
+def _run_task(task: tuple) -> BenchmarkRow:
+    skill, method, source, rail_dir, n_scenes, seed = task[:6]
+    cell = Path(task[6]) / f"{skill}" / f"{method}" if len(task) > 6 and task[6] else None  # per-scene files
     from sim.api import track
     from mccb.evaluation.protocol import fit_methods
     from sim.pipeline import reproduce_in_scene
@@ -67,15 +70,40 @@ def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
     reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
     successes, hits, goal_errors, rmses = [], [], [], []
-    for layout in random_layouts(data.layout, n_scenes, seed):
-        X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)
+    first_failed = None
+    if cell is not None:  # an earlier benchmark's files of this cell
+        for pattern in ("scene_*", "figures/*.png"):
+            for old in cell.glob(pattern):
+                old.unlink()
+    for k, layout in enumerate(random_layouts(data.layout, n_scenes, seed)):
+        X, bounded = reproduce_in_scene(reproducer, layout, data.via_nodes)
         report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report
+        if cell is not None:
+            _save_cell_scene(cell, k, seed, X, bounded, report)
+            if first_failed is None and not report["success"]:
+                first_failed = (k, layout, X, bounded)
         successes.append(report["success"])
         hits.extend(v["hit"] for v in report["via_points"])
         goal_errors.append(report["goal_error_m"] or 0.0)
         rmses.append(report["tracking_rmse_m"])
+    if first_failed is not None:  # film the first failing scene (the same rollout again, deterministic)
+        k, layout, X, bounded = first_failed
+        from sim.html_report import scene_files
+
+        res = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration,
+                    video=cell / scene_files(k)["video"], trace=True,
+                    caption={"scene": k, "n_scenes": n_scenes, "method": method})
+        _save_cell_scene(cell, k, seed, X, bounded, res.report, res.trace)
     return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
                         float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
+
+
+def _save_cell_scene(cell: Path, k: int, seed: int, X, bounded: bool, report: dict, trace=None) -> None:
+    from sim.html_report import save_scene
+
+    cell.mkdir(parents=True, exist_ok=True)
+    save_scene(cell, {"scene": k, "seed": [seed, k], "table_bound_used": bounded,
+                      "reproduction": np.asarray(X).tolist(), "report": report}, trace)
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
@@ -101,10 +129,16 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
 
 def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
               seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
-              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
-    """Run the benchmark; rows ordered by skill, then method, as given."""
+              on_done: Callable[[BenchmarkRow], None] | None = None,
+              out: str | Path | None = None) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given.
+
+    With ``out``, every scene's report is written to ``out/cells/<skill>/<method>/scene_XX.json``
+    and the first failing scene of each (skill, method) is filmed there (``scene_XX.mp4``).
+    """
     validate(skills, methods, n_scenes, source, rail_dir, workers)
-    tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
+    cells = None if out is None else str(Path(out) / "cells")
+    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, cells) for s in skills for m in methods]
     rows: dict[tuple[str, str], BenchmarkRow] = {}
     if workers == 1:
         for t in tasks:
@@ -157,8 +191,12 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
 
 def run(out: Path, **kwargs) -> tuple[list[BenchmarkRow], float]:
     """Benchmark and write the tables; returns the rows and the wall time."""
+    from sim.html_report import CELLS_DIR, write_benchmark_report
+
     t0 = time.perf_counter()
-    rows = benchmark(**kwargs)
+    rows = benchmark(out=out, **kwargs)
     wall = time.perf_counter() - t0
     write_tables(rows, out, wall)
+    write_benchmark_report(out, [{"skill": r.skill, "method": r.method, "source": r.source,
+                                  "folder": f"{CELLS_DIR}/{r.skill}/{r.method}"} for r in rows], wall)
     return rows, wall

@@ -187,6 +187,7 @@ def run_job(args: argparse.Namespace) -> int:
     print(summary_table(result.report))
     files = ["report.json", "skill.npz", *result.report["videos"]]
     print(f"wrote {', '.join(str(result.out / f) for f in files)}")
+    print(f"report: {result.html}")
     return 0
 
 
@@ -234,6 +235,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
                          on_done=lambda r: bar.update(1))
     print(markdown_table(rows))
     print(f"wall time {wall:.1f} s; wrote {out / 'benchmark.csv'} and {out / 'benchmark.md'}")
+    print(f"report: {out / 'report.html'}")
     return 0
 
 

@@ -5,7 +5,8 @@
 constraints (start, goal, via points from the props) and solves it, adding
 the table as an inequality constraint only where the equality-constrained
 reproduction would dip below it; :func:`run_skill` does the whole job and
-writes ``report.json``, ``skill.npz`` and a video.
+writes ``report.json``, ``skill.npz``, a video, per-scene ``scene_XX.json`` and
+``scene_XX_trace.npz`` and ``report.html`` (:mod:`sim.html_report`).
 
 ``report.json`` (schema ``mccb.sim.run/1``):
 
@@ -84,6 +85,8 @@ class RunResult:
 
     report: dict[str, Any]
     out: Path
+    #: The run's ``report.html`` (:mod:`sim.html_report`).
+    html: Path | None = None
 
     @property
     def success_rate(self) -> float:
@@ -125,8 +128,9 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     data = load_demonstrations(skill, demos)  # validates the skill and the file first
     out = prepare_output(Path(out) if out is not None else Path("runs") / skill, force,
                          ["report.json", "skill.npz"])
-    for old in out.glob("scene_*.mp4"):
-        old.unlink()
+    for pattern in ("scene_*.mp4", "scene_*.json", "scene_*_trace.npz", "figures/*.png"):  # an earlier run's files
+        for old in out.glob(pattern):
+            old.unlink()
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
     model = learn_skill(data)
@@ -135,6 +139,9 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
 
     from sim.api import track
+    from sim.html_report import save_scene, write_run_report
+
+    np.save(out / "demonstrations.npy", np.asarray(data.D, float))  # for report.html's figures
 
     scenes, t_reproduce, t_sim = [], 0.0, 0.0
     pbar = bar(n_scenes) if bar is not None else None
@@ -145,11 +152,12 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         film = video == "all" or (video == "first" and k == 0)
         path = out / f"scene_{k:02d}.mp4" if film else None
         result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, video=path,
-                       camera=camera)
+                       camera=camera, caption={"scene": k, "n_scenes": n_scenes, "method": "mccb"}, trace=True)
         t_reproduce += t1 - t0
         t_sim += time.perf_counter() - t1
         scenes.append({"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
                        "report": result.report})
+        save_scene(out, scenes[-1], result.trace)  # scene_XX.json, scene_XX_trace.npz for report.html
         if pbar is not None:
             pbar.update(1)
     if pbar is not None:
@@ -174,7 +182,8 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
                       "total": round(time.perf_counter() - t_start, 3)},
     }
     (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
-    return RunResult(report=report, out=out)
+    html = write_run_report(out, report)
+    return RunResult(report=report, out=out, html=html)
 
 
 def summary_table(report: dict[str, Any]) -> str:

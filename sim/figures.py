@@ -1,0 +1,237 @@
+"""Figures of a run for its HTML report: small PNGs drawn with matplotlib's Agg backend.
+
+Each function draws one figure into ``path`` and returns it:
+
+* :func:`paths_figure` - demonstrations (grey) and reproductions (blue passed, red failed)
+  in 3-D and in the three projections, with the via points and goals (skill frame);
+* :func:`tracking_figure` - one scene's planned (yellow) and achieved (blue) tool path,
+  3-D and projections (skill frame);
+* :func:`timeseries_figure` - one scene's tracking error and contact forces (props, table)
+  over time, with their limits drawn where the report has them;
+* :func:`via_figure` - every scene's closest approach to each via point against the
+  hit tolerance;
+* :func:`weights_figure` - the cost balancing: ``alpha`` (eqs. 19-21), ``beta`` (eq. 18)
+  and ``w = alpha / beta`` (eq. 17) per coordinate.
+
+Nothing here touches MuJoCo; the inputs are report dicts and trace arrays
+(:mod:`sim.traces`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+__all__ = ["paths_figure", "tracking_figure", "timeseries_figure", "via_figure", "weights_figure",
+           "limit_of", "DPI"]
+
+#: Resolution of the PNGs (dots per inch); figure sizes are in inches.
+DPI = 72
+PLANNED = "#e6b800"
+ACHIEVED = "#1a73e8"
+FAILED = "#d93025"
+DEMO = "#9aa0a6"
+COORDS = ("cartesian", "tangent", "laplacian")
+_PROJ = ((0, 1, "x (m)", "y (m)", "top (x-y)"), (0, 2, "x (m)", "z (m)", "front (x-z)"),
+         (1, 2, "y (m)", "z (m)", "side (y-z)"))
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    _plt().close(fig)
+    return path
+
+
+def limit_of(report: dict[str, Any], *words: str) -> float | None:
+    """The numeric ``limit`` of the first check whose name contains every word in ``words``."""
+    for c in report.get("checks") or []:
+        name = str(c.get("name", "")).lower()
+        lim = c.get("limit")
+        if all(w in name for w in words) and isinstance(lim, (int, float)) and not isinstance(lim, bool):
+            return float(lim)
+    return None
+
+
+def _four_views(fig, draw) -> None:
+    """A 3-D axis and the three projections; ``draw(ax, i, j)`` plots in each (``i, j`` = None in 3-D)."""
+    ax3 = fig.add_subplot(1, 4, 1, projection="3d")
+    draw(ax3, None, None)
+    ax3.set_xlabel("x")
+    ax3.set_ylabel("y")
+    ax3.set_zlabel("z")
+    ax3.set_title("3-D", fontsize=9)
+    ax3.tick_params(labelsize=6)
+    for k, (i, j, xl, yl, title) in enumerate(_PROJ):
+        ax = fig.add_subplot(1, 4, k + 2)
+        draw(ax, i, j)
+        ax.set_xlabel(xl, fontsize=8)
+        ax.set_ylabel(yl, fontsize=8)
+        ax.set_title(title, fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+
+
+def _line(ax, P, i, j, **kw):
+    P = np.asarray(P, float).reshape(-1, 3)
+    if i is None:
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], **kw)
+    else:
+        ax.plot(P[:, i], P[:, j], **kw)
+
+
+def _points(ax, P, i, j, **kw):
+    P = np.asarray(P, float).reshape(-1, 3)
+    if len(P) == 0:
+        return
+    if i is None:
+        ax.scatter(P[:, 0], P[:, 1], P[:, 2], **kw)
+    else:
+        ax.scatter(P[:, i], P[:, j], **kw)
+
+
+def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequence[np.ndarray],
+                 passed: Sequence[bool], via: Sequence[np.ndarray] = (), goals: Sequence[np.ndarray] = ()) -> Path:
+    """Demonstrations (grey) and reproductions (blue passed, red failed), skill frame (m)."""
+    plt = _plt()
+    fig = plt.figure(figsize=(13, 3.6), layout="constrained")
+    demos = np.zeros((0, 1, 3)) if demos is None else np.asarray(demos, float)
+    via_pts = np.concatenate([np.asarray(v, float).reshape(-1, 3) for v in via]) if len(via) else np.zeros((0, 3))
+    goal_pts = np.asarray(goals, float).reshape(-1, 3)
+
+    def draw(ax, i, j):
+        for d in demos:
+            _line(ax, d, i, j, color=DEMO, lw=1.0)
+        for X, ok in zip(reproductions, passed):
+            _line(ax, X, i, j, color=ACHIEVED if ok else FAILED, lw=1.2, alpha=0.85)
+        _points(ax, via_pts, i, j, marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8)
+        _points(ax, goal_pts, i, j, marker="x", s=14, color="k", linewidths=0.8)
+
+    _four_views(fig, draw)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=DEMO, label=f"demonstrations ({len(demos)})"),
+               Line2D([], [], color=ACHIEVED, label="reproduction, passed"),
+               Line2D([], [], color=FAILED, label="reproduction, failed"),
+               Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points"),
+               Line2D([], [], marker="x", ls="", color="k", label="goals")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=5, fontsize=8, frameon=False)
+    return _save(fig, path)
+
+
+def tracking_figure(path: str | Path, trace: dict[str, np.ndarray], via: np.ndarray | None = None) -> Path:
+    """One scene's planned (yellow) and achieved (blue) tool path, skill frame (m)."""
+    plt = _plt()
+    fig = plt.figure(figsize=(13, 3.4), layout="constrained")
+    P, A = trace["planned_skill"], trace["achieved_skill"]
+    V = np.zeros((0, 3)) if via is None else np.asarray(via, float).reshape(-1, 3)
+
+    def draw(ax, i, j):
+        _line(ax, P, i, j, color=PLANNED, lw=2.2, label="planned")
+        _line(ax, A, i, j, color=ACHIEVED, lw=1.2, label="achieved")
+        _points(ax, V, i, j, marker="o", s=18, facecolors="none", edgecolors="k", linewidths=0.9)
+
+    _four_views(fig, draw)
+    from matplotlib.lines import Line2D
+
+    fig.legend(handles=[Line2D([], [], color=PLANNED, lw=2.2, label="planned"),
+                        Line2D([], [], color=ACHIEVED, label="achieved"),
+                        Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points")],
+               loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    return _save(fig, path)
+
+
+def timeseries_figure(path: str | Path, trace: dict[str, np.ndarray], report: dict[str, Any]) -> Path:
+    """Tracking error (mm) and contact forces (N) over time, limits dashed where known."""
+    plt = _plt()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 4.4), sharex=True, layout="constrained")
+    t = trace["times"]
+    ax1.plot(t, 1e3 * trace["tracking_error"], color=ACHIEVED, lw=1.2, label="|achieved - planned|")
+    lim = limit_of(report, "tracking")
+    if lim is not None:
+        ax1.axhline(1e3 * lim, color=FAILED, ls="--", lw=1, label=f"limit {1e3 * lim:.0f} mm")
+    ax1.set_ylabel("tracking error (mm)", fontsize=8)
+    ax2.plot(t, trace["force_props"], color="#188038", lw=1.2, label="robot-props")
+    ax2.plot(t, trace["force_table"], color="#8e24aa", lw=1.2, label="robot-table")
+    for words, color in ((("prop",), "#188038"), (("table",), "#8e24aa")):
+        lim = limit_of(report, *words, "force") or limit_of(report, *words, "contact")
+        if lim is not None:
+            ax2.axhline(lim, color=color, ls="--", lw=1, label=f"limit {words[0]} {lim:.0f} N")
+    ax2.set_ylabel("largest contact\nnormal force (N)", fontsize=8)
+    ax2.set_ylim(bottom=0.0, top=max(1.0, 1.15 * ax2.get_ylim()[1]))
+    ax2.set_xlabel("time (s)", fontsize=8)
+    dur = float(trace.get("duration", t[-1]))
+    for v in report.get("via_points", []):
+        if v.get("time_s") is not None:
+            for ax in (ax1, ax2):
+                ax.axvline(v["time_s"], color="k", lw=0.6, ls=":")
+    for ax in (ax1, ax2):
+        ax.axvspan(dur, t[-1], color="0.9", lw=0)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=7, loc="upper left", frameon=False)
+    ax1.set_title("dotted: closest approach to each via point; grey: holding the goal", fontsize=8)
+    return _save(fig, path)
+
+
+def via_figure(path: str | Path, scenes: Sequence[dict[str, Any]]) -> Path:
+    """Closest approach (mm) of every scene to each via point, against the tolerance."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 2.8), layout="constrained")
+    nodes = sorted({v["node"] for s in scenes for v in s["report"]["via_points"]})
+    width = 0.8 / max(1, len(nodes))
+    tol = None
+    for n_i, node in enumerate(nodes):
+        xs, ds, colors = [], [], []
+        for s in scenes:
+            for v in s["report"]["via_points"]:
+                if v["node"] == node:
+                    xs.append(s["scene"] + (n_i - (len(nodes) - 1) / 2) * width)
+                    d = v["min_distance_m"]
+                    ds.append(np.nan if d is None else 1e3 * d)
+                    colors.append(ACHIEVED if v["hit"] else FAILED)
+            tol = tol or s["report"].get("via_tolerance_m")
+        ax.bar(xs, ds, width=width * 0.9, color=colors, edgecolor="k", linewidth=0.3 + 0.7 * n_i, label=f"node {node}")
+    if tol:
+        ax.axhline(1e3 * tol, color=FAILED, ls="--", lw=1, label=f"tolerance {1e3 * tol:.0f} mm")
+    ax.set_xlabel("scene", fontsize=8)
+    ax.set_ylabel("closest approach (mm)", fontsize=8)
+    ax.set_xticks([s["scene"] for s in scenes])
+    ax.tick_params(labelsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, frameon=False, loc="upper right")
+    if not nodes:
+        ax.text(0.5, 0.5, "this skill has no via points", ha="center", va="center", transform=ax.transAxes)
+    return _save(fig, path)
+
+
+def weights_figure(path: str | Path, weights: dict[str, Sequence[float]]) -> Path:
+    """``alpha``, ``beta`` and ``w`` of the learned skill, one bar per coordinate."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(8, 2.4), layout="constrained")
+    titles = {"alpha": "alpha (preference, eqs. 19-21)", "beta": "beta (cost scale, eq. 18)",
+              "w": "w = alpha / beta (eq. 17)"}
+    colors = ["#1a73e8", "#e37400", "#188038"]
+    for ax, key in zip(axes, ("alpha", "beta", "w")):
+        vals = np.asarray(weights.get(key, []), float)
+        names = list(COORDS[:len(vals)]) if len(vals) <= 3 else [str(i) for i in range(len(vals))]
+        ax.bar(names, vals, color=colors[:len(vals)])
+        for x, v in enumerate(vals):
+            ax.text(x, v, f"{v:.3g}", ha="center", va="bottom", fontsize=7)
+        ax.set_title(titles[key], fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.margins(y=0.2)
+    return _save(fig, path)

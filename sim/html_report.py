@@ -1,0 +1,308 @@
+"""``report.html``: a run (``mccb run``) or a benchmark (``mccb benchmark sim``) at a glance.
+
+The page is one self-contained HTML file in the output folder: inline CSS, no script, no
+network; it links its videos, JSON files and figure PNGs by relative paths, so the folder
+can be moved, zipped or served as it is.
+
+A run's page (:func:`write_run_report`), from the folder that ``mccb run`` wrote:
+
+1. the verdict: how many scenes passed, and the check that failed most;
+2. a table, one row per scene: verdict, first failed check, every check (value, limit,
+   pass/fail; see :mod:`sim.verdict_view`), links to the scene's video, JSON and figures;
+3. the videos; demonstrations and reproductions in 3-D and the three projections; via-point
+   distances; ``alpha``, ``beta`` and ``w``; per scene, planned vs achieved path and
+   tracking error and contact forces over time with the limits drawn (:mod:`sim.figures`).
+
+Files it reads in the run folder (those absent are left out of the page):
+``report.json``; per scene ``scene_XX.json``, ``scene_XX.mp4``, ``scene_XX_trace.npz``
+(:mod:`sim.traces`); ``demonstrations.npy`` (the preprocessed demonstrations, skill frame).
+Figures go to ``figures/``.
+
+A benchmark's page (:func:`write_benchmark_report`): the matrix method x skill of success
+rate and most frequent failed check, each cell linking to its own run-style page
+(``cells/<skill>/<method>/report.html``) and to the video of its first failing scene.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from html import escape
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from sim.verdict_view import checks_of, failed_checks, format_check, format_value
+
+__all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "save_scene",
+           "REPORT_NAME", "CELLS_DIR"]
+
+REPORT_NAME = "report.html"
+#: Folder of a benchmark's per-(skill, method) results, under its output folder.
+CELLS_DIR = "cells"
+
+CSS = """
+body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-serif;margin:24px auto;
+max-width:1280px;padding:0 16px;color:#202124;background:#fff}
+h1{font-size:22px;margin:0 0 8px}h2{font-size:17px;margin:28px 0 8px;border-bottom:1px solid #dadce0}
+.verdict{font-size:20px;font-weight:700;padding:12px 16px;border-radius:6px;color:#fff;margin:8px 0 12px}
+.verdict.pass{background:#188038}.verdict.fail{background:#c5221f}.verdict small{font-weight:400;font-size:14px;
+display:block;margin-top:2px}
+table{border-collapse:collapse;margin:6px 0;font-size:13px}th,td{border:1px solid #dadce0;padding:4px 7px;
+text-align:left;vertical-align:top}th{background:#f1f3f4;font-weight:600}
+td.pass{background:#e6f4ea}td.fail{background:#fce8e6;font-weight:600}td.info{color:#5f6368}
+td.num{text-align:right}.meta{color:#5f6368}.meta b{color:#202124}
+.scroll{overflow-x:auto}img{max-width:100%;height:auto;border:1px solid #eee}
+video{max-width:640px;width:100%;background:#000;display:block;margin:4px 0 12px}
+details{margin:6px 0}summary{cursor:pointer;font-weight:600}code{font-size:12px}
+.vids{display:flex;flex-wrap:wrap;gap:16px}.vids figure{margin:0}
+"""
+
+
+def _h(text: Any) -> str:
+    return escape(str(text), quote=True)
+
+
+def _page(title: str, body: Iterable[str]) -> str:
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            f"<link rel=\"icon\" href=\"data:,\"><title>{_h(title)}</title><style>{CSS}</style></head>"
+            "<body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def _write(path: Path, text: str) -> Path:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def scene_files(k: int) -> dict[str, str]:
+    """File names of scene ``k``'s JSON, video, trace and figures (relative to the run folder)."""
+    return {"json": f"scene_{k:02d}.json", "video": f"scene_{k:02d}.mp4", "trace": f"scene_{k:02d}_trace.npz",
+            "paths_png": f"figures/scene_{k:02d}_paths.png", "time_png": f"figures/scene_{k:02d}_time.png"}
+
+
+def save_scene(folder: str | Path, scene: dict[str, Any], trace: dict[str, np.ndarray] | None = None) -> None:
+    """Write one scene's JSON (``{"scene", "seed", ..., "report"}``) and its trace into ``folder``."""
+    folder = Path(folder)
+    names = scene_files(int(scene["scene"]))
+    _write(folder / names["json"], json.dumps(scene, indent=1) + "\n")
+    if trace is not None:
+        tmp = folder / (names["trace"] + ".part.npz")
+        np.savez_compressed(tmp, **trace)
+        tmp.replace(folder / names["trace"])
+
+
+# -- the run page ---------------------------------------------------------------------------
+
+def _check_cell(c: dict[str, Any] | None) -> str:
+    if c is None:
+        return "<td class=\"info\">-</td>"
+    name = str(c["name"])
+    value = format_value(c.get("value"), name)
+    lim = c.get("limit")
+    lim_text = "" if lim is None or isinstance(lim, bool) else f" <span class=\"meta\">/ {_h(format_value(lim, name))}</span>"
+    if c.get("passed") is None or not c.get("counts", True):
+        cls, mark = "info", ""
+        if c.get("passed") is False:
+            mark = " (miss)"
+    else:
+        cls, mark = ("pass", "") if c["passed"] else ("fail", " &#10007;")
+    return f"<td class=\"{cls}\" title=\"{_h(format_check(c))}\">{_h(value)}{lim_text}{mark}</td>"
+
+
+def _most_failed(scenes: Sequence[dict[str, Any]]) -> list[tuple[str, int]]:
+    return Counter(c["name"] for s in scenes for c in failed_checks(s["report"])).most_common()
+
+
+def _verdict_block(scenes: Sequence[dict[str, Any]], what: str = "scenes") -> str:
+    n = len(scenes)
+    ok = sum(bool(s["report"].get("success")) for s in scenes)
+    if ok == n:
+        return f"<div class=\"verdict pass\" id=\"verdict\">PASSED: all {n} {what} passed every check</div>"
+    most = _most_failed(scenes)
+    why = ", ".join(f"{_h(name)} in {c}" for name, c in most[:3]) or "see the table"
+    return (f"<div class=\"verdict fail\" id=\"verdict\">FAILED: {ok} of {n} {what} passed"
+            f"<small>failed checks: {why}</small></div>")
+
+
+def _scene_table(folder: Path, scenes: Sequence[dict[str, Any]]) -> str:
+    names: list[str] = []
+    for s in scenes:
+        for c in checks_of(s["report"]):
+            if c["name"] not in names:
+                names.append(c["name"])
+    head = "".join(f"<th>{_h(n)}</th>" for n in names)
+    rows = []
+    for s in scenes:
+        k = int(s["scene"])
+        rep = s["report"]
+        by_name = {c["name"]: c for c in checks_of(rep)}
+        failed = failed_checks(rep)
+        verdict = ("<td class=\"pass\">passed</td>" if rep.get("success")
+                   else "<td class=\"fail\">FAILED</td>")
+        first = _h(format_check(failed[0])) if failed else ("-" if rep.get("success") else "(no check names it)")
+        f = scene_files(k)
+        links = [f"<a href=\"{f[key]}\">{label}</a>" for key, label in
+                 (("video", "video"), ("json", "JSON"), ("paths_png", "paths"), ("time_png", "time"))
+                 if (folder / f[key]).exists()]
+        cells = "".join(_check_cell(by_name.get(n)) for n in names)
+        rows.append(f"<tr id=\"scene-{k}\"><td class=\"num\">{k}</td>{verdict}<td>{first}</td>{cells}"
+                    f"<td>{' &middot; '.join(links)}</td></tr>")
+    return ("<div class=\"scroll\"><table id=\"scenes\"><tr><th>scene</th><th>verdict</th><th>first failed check</th>"
+            f"{head}<th>files</th></tr>\n" + "\n".join(rows) + "</table></div>"
+            "<p class=\"meta\">Cells: value / limit; red = failed a check of the verdict; grey = a figure "
+            "shown for information, not part of this report's verdict.</p>")
+
+
+def _via_targets(rep: dict[str, Any]) -> np.ndarray:
+    """The report's via targets (skill frame), shape (k, 3)."""
+    return np.array([v["target"] for v in rep.get("via_points", [])], float).reshape(-1, 3)
+
+
+def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, Any]]) -> list[str]:
+    from sim import figures
+    from sim.traces import load_trace
+
+    body: list[str] = []
+    figdir = folder / "figures"
+    demos = np.load(folder / "demonstrations.npy") if (folder / "demonstrations.npy").exists() else None
+    repros = [np.asarray(s["reproduction"], float) for s in scenes if s.get("reproduction") is not None]
+    if repros or demos is not None:
+        figures.paths_figure(figdir / "paths.png", demos, repros, [bool(s["report"].get("success")) for s in scenes],
+                             via=[_via_targets(s["report"]) for s in scenes], goals=[X[-1] for X in repros])
+        body += ["<h2>Demonstrations and reproductions</h2>",
+                 "<p class=\"meta\">Skill frame (m). Grey: the demonstrations learned from; blue: reproductions "
+                 "in the new scenes that passed; red: those that failed.</p>",
+                 "<img src=\"figures/paths.png\" alt=\"demonstrations and reproductions\">"]
+    if any(s["report"].get("via_points") for s in scenes):
+        figures.via_figure(figdir / "via.png", scenes)
+        body += ["<h2>Via points</h2>", "<p class=\"meta\">Closest approach of the tool to each via point in its "
+                 "time window, per scene (red: missed), against the hit tolerance.</p>",
+                 "<img src=\"figures/via.png\" alt=\"via-point distances\">"]
+    w = report.get("weights")
+    if w:
+        figures.weights_figure(figdir / "weights.png", w)
+        rows = "".join(f"<tr><th>{k}</th>" + "".join(f"<td class=\"num\">{v:.4g}</td>" for v in w[k]) + "</tr>"
+                       for k in ("alpha", "beta", "w") if k in w)
+        body += ["<h2>Cost balancing: alpha, beta, w</h2>",
+                 "<table><tr><th></th><th>cartesian</th><th>tangent</th><th>laplacian</th></tr>" + rows + "</table>",
+                 "<img src=\"figures/weights.png\" alt=\"alpha, beta and w\">"]
+    per_scene = []
+    for s in scenes:
+        k = int(s["scene"])
+        f = scene_files(k)
+        if not (folder / f["trace"]).exists():
+            continue
+        tr = load_trace(folder / f["trace"])
+        figures.tracking_figure(folder / f["paths_png"], tr, _via_targets(s["report"]))
+        figures.timeseries_figure(folder / f["time_png"], tr, s["report"])
+        status = "passed" if s["report"].get("success") else "FAILED"
+        per_scene.append(f"<details{' open' if not per_scene else ''}><summary>scene {k}: {status}</summary>"
+                         f"<img loading=\"lazy\" src=\"{f['paths_png']}\" alt=\"scene {k} planned vs achieved\">"
+                         f"<img loading=\"lazy\" src=\"{f['time_png']}\" alt=\"scene {k} over time\"></details>")
+    if per_scene:
+        body += ["<h2>Per scene: planned vs achieved, tracking error and contact forces over time</h2>",
+                 "<p class=\"meta\">Skill frame (m); forces are the largest single contact normal force per "
+                 "control tick; dashed lines are the report's limits where it has them.</p>", *per_scene]
+    return body
+
+
+def run_page(folder: str | Path, report: dict[str, Any], title: str | None = None) -> str:
+    """The HTML of a run's page (see module doc); writes the figures into ``folder/figures``."""
+    folder = Path(folder)
+    scenes = report["scenes"]
+    skill = report.get("skill", "?")
+    title = title or f"mccb run {skill}"
+    body = [f"<h1>{_h(title)}</h1>", _verdict_block(scenes)]
+    meta = []
+    d = report.get("demonstrations") or {}
+    if d:
+        meta.append(f"<b>{_h(d.get('count', '?'))}</b> demonstrations from <code>{_h(d.get('source', '?'))}</code>, "
+                    f"{_h(d.get('duration_s', '?'))} s, via nodes {_h(d.get('via_nodes', []))}")
+    for key, label in (("method", "method"), ("source", "source"), ("seed", "seed")):
+        if key in report:
+            meta.append(f"{label} <b>{_h(report[key])}</b>")
+    meta.append(f"<b>{len(scenes)}</b> new scenes")
+    robots = sorted({str(s['report'].get('robot_model', '')) for s in scenes} - {""})
+    if robots:
+        meta.append("robot " + ", ".join(f"<code>{_h(Path(r).name)}</code>" for r in robots))
+    if report.get("timings_s"):
+        meta.append(f"total {report['timings_s'].get('total', '?')} s")
+    body.append("<p class=\"meta\">" + "; ".join(meta) + ". Files: <a href=\"report.json\">report.json</a>"
+                + (", <a href=\"skill.npz\">skill.npz</a>" if (folder / "skill.npz").exists() else "") + ".</p>")
+    body += ["<h2>Scenes</h2>", _scene_table(folder, scenes)]
+    vids = [s for s in scenes if (folder / scene_files(int(s["scene"]))["video"]).exists()]
+    if vids:
+        body.append("<h2>Videos</h2><div class=\"vids\">")
+        for s in vids:
+            k = int(s["scene"])
+            status = "passed" if s["report"].get("success") else "FAILED"
+            body.append(f"<figure><video controls preload=\"metadata\" src=\"{scene_files(k)['video']}\"></video>"
+                        f"<figcaption>scene {k}: {status}</figcaption></figure>")
+        body.append("</div>")
+    body += _figures(folder, report, scenes)
+    return _page(title, body)
+
+
+def write_run_report(folder: str | Path, report: dict[str, Any] | None = None, title: str | None = None) -> Path:
+    """Write ``folder/report.html`` for the run in ``folder`` (its ``report.json`` when ``report`` is None)."""
+    folder = Path(folder)
+    if report is None:
+        report = json.loads((folder / "report.json").read_text())
+    (folder / "figures").mkdir(exist_ok=True)
+    return _write(folder / REPORT_NAME, run_page(folder, report, title))
+
+
+# -- the benchmark page ---------------------------------------------------------------------
+
+def write_benchmark_report(out: str | Path, cells: Sequence[dict[str, Any]], wall_time_s: float | None = None) -> Path:
+    """Write ``out/report.html``: the matrix method x skill, and each cell's own page.
+
+    Args:
+        out: the benchmark's output folder.
+        cells: one per (skill, method): ``{"skill", "method", "source", "folder"}``, ``folder``
+            holding that cell's ``scene_XX.json`` files (and the video and trace of its first
+            failing scene), relative to ``out`` or absolute.
+    """
+    out = Path(out)
+    skills = list(dict.fromkeys(c["skill"] for c in cells))
+    methods = list(dict.fromkeys(c["method"] for c in cells))
+    grid: dict[tuple[str, str], str] = {}
+    all_scenes = []
+    for c in cells:
+        folder = out / c["folder"]
+        scenes = [json.loads(p.read_text()) for p in sorted(folder.glob("scene_*.json"))]
+        all_scenes += scenes
+        report = {"skill": c["skill"], "method": c["method"], "source": c.get("source"), "scenes": scenes}
+        write_run_report(folder, report, title=f"mccb benchmark: {c['method']} on {c['skill']}")
+        rel = Path(c["folder"]).as_posix()
+        ok = sum(bool(s["report"].get("success")) for s in scenes)
+        n = len(scenes)
+        most = _most_failed(scenes)
+        first_fail = next((s for s in scenes if not s["report"].get("success")), None)
+        parts = [f"<a href=\"{rel}/{REPORT_NAME}\"><b>{ok / n:.0%}</b></a> <span class=\"meta\">({ok}/{n})</span>"]
+        if most:
+            parts.append(f"<br>{_h(most[0][0])} &times;{most[0][1]}")
+        if first_fail is not None:
+            vid = scene_files(int(first_fail["scene"]))["video"]
+            if (folder / vid).exists():
+                parts.append(f"<br><a href=\"{rel}/{vid}\">video of scene {int(first_fail['scene'])}</a>")
+        cls = "pass" if ok == n else "fail"
+        grid[(c["skill"], c["method"])] = f"<td class=\"{cls}\">{''.join(parts)}</td>"
+    head = "".join(f"<th>{_h(s)}</th>" for s in skills)
+    rows = "".join(f"<tr><th>{_h(m)}</th>" + "".join(grid.get((s, m), "<td>-</td>") for s in skills) + "</tr>"
+                   for m in methods)
+    sources = sorted({str(c.get("source")) for c in cells})
+    body = ["<h1>mccb benchmark sim</h1>", _verdict_block(all_scenes, "scenes over all methods and skills"),
+            f"<p class=\"meta\">demonstrations: <b>{_h(', '.join(sources))}</b>; "
+            f"{len(methods)} methods x {len(skills)} skills"
+            + (f"; wall time {wall_time_s:.1f} s" if wall_time_s else "")
+            + ". Tables: <a href=\"benchmark.csv\">benchmark.csv</a>, <a href=\"benchmark.md\">benchmark.md</a>.</p>",
+            "<h2>Success per method and skill</h2>",
+            "<table id=\"matrix\"><tr><th>method</th>" + head + "</tr>" + rows + "</table>",
+            "<p class=\"meta\">Each cell: share of scenes that passed every check (links to the cell's "
+            "per-scene report), the check that failed most often, and the video of the first failing scene.</p>"]
+    return _write(out / REPORT_NAME, _page("mccb benchmark sim", body))
