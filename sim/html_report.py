@@ -50,7 +50,7 @@ h1{font-size:22px;margin:0 0 8px}h2{font-size:17px;margin:28px 0 8px;border-bott
 .verdict.pass{background:#188038}.verdict.fail{background:#c5221f}.verdict small{font-weight:400;font-size:14px;
 display:block;margin-top:2px}
 table{border-collapse:collapse;margin:6px 0;font-size:13px}th,td{border:1px solid #dadce0;padding:4px 7px;
-text-align:left;vertical-align:top}th{background:#f1f3f4;font-weight:600}
+text-align:left;vertical-align:top;white-space:nowrap}th{background:#f1f3f4;font-weight:600}
 td.pass{background:#e6f4ea}td.fail{background:#fce8e6;font-weight:600}td.info{color:#5f6368}
 td.num{text-align:right}.meta{color:#5f6368}.meta b{color:#202124}
 .scroll{overflow-x:auto}img{max-width:100%;height:auto;border:1px solid #eee}
@@ -231,8 +231,9 @@ def run_page(folder: str | Path, report: dict[str, Any], title: str | None = Non
         meta.append("robot " + ", ".join(f"<code>{_h(Path(r).name)}</code>" for r in robots))
     if report.get("timings_s"):
         meta.append(f"total {report['timings_s'].get('total', '?')} s")
-    body.append("<p class=\"meta\">" + "; ".join(meta) + ". Files: <a href=\"report.json\">report.json</a>"
-                + (", <a href=\"skill.npz\">skill.npz</a>" if (folder / "skill.npz").exists() else "") + ".</p>")
+    files = [f"<a href=\"{f}\">{f}</a>" for f in ("report.json", "skill.npz") if (folder / f).exists()]
+    body.append("<p class=\"meta\">" + "; ".join(meta) + "." + (f" Files: {', '.join(files)}." if files else "")
+                + "</p>")
     body += ["<h2>Scenes</h2>", _scene_table(folder, scenes)]
     vids = [s for s in scenes if (folder / scene_files(int(s["scene"]))["video"]).exists()]
     if vids:
