@@ -28,7 +28,7 @@ __all__ = ["paths_figure", "tracking_figure", "timeseries_figure", "via_figure",
            "limit_of", "DPI"]
 
 #: Resolution of the PNGs (dots per inch); figure sizes are in inches.
-DPI = 72
+DPI = 90
 PLANNED = "#e6b800"
 ACHIEVED = "#1a73e8"
 FAILED = "#d93025"
@@ -140,14 +140,14 @@ def tracking_figure(path: str | Path, trace: dict[str, np.ndarray], via: np.ndar
     V = np.zeros((0, 3)) if via is None else np.asarray(via, float).reshape(-1, 3)
 
     def draw(ax, i, j):
-        _line(ax, P, i, j, color=PLANNED, lw=2.2, label="planned")
-        _line(ax, A, i, j, color=ACHIEVED, lw=1.2, label="achieved")
+        _line(ax, P, i, j, color=PLANNED, lw=4.5, alpha=0.75, solid_capstyle="round")  # a halo around ...
+        _line(ax, A, i, j, color=ACHIEVED, lw=1.0)  # ... the achieved path where it follows the plan
         _points(ax, V, i, j, marker="o", s=18, facecolors="none", edgecolors="k", linewidths=0.9)
 
     _four_views(fig, draw)
     from matplotlib.lines import Line2D
 
-    fig.legend(handles=[Line2D([], [], color=PLANNED, lw=2.2, label="planned"),
+    fig.legend(handles=[Line2D([], [], color=PLANNED, lw=4.5, alpha=0.75, label="planned"),
                         Line2D([], [], color=ACHIEVED, label="achieved"),
                         Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points")],
                loc="outside lower center", ncol=3, fontsize=8, frameon=False)

@@ -33,7 +33,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from sim.verdict_view import checks_of, failed_checks, format_check, format_value
+from sim.verdict_view import checks_of, failed_checks, format_check, format_value, robot_name, verdict_line
 
 __all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "save_scene",
            "REPORT_NAME", "CELLS_DIR"]
@@ -54,7 +54,7 @@ text-align:left;vertical-align:top;white-space:nowrap}th{background:#f1f3f4;font
 td.pass{background:#e6f4ea}td.fail{background:#fce8e6;font-weight:600}td.info{color:#5f6368}
 td.num{text-align:right}.meta{color:#5f6368}.meta b{color:#202124}
 .scroll{overflow-x:auto}img{max-width:100%;height:auto;border:1px solid #eee}
-video{max-width:640px;width:100%;background:#000;display:block;margin:4px 0 12px}
+video{max-width:480px;width:100%;background:#000;display:block;margin:4px 0 12px}
 details{margin:6px 0}summary{cursor:pointer;font-weight:600}code{font-size:12px}
 .vids{display:flex;flex-wrap:wrap;gap:16px}.vids figure{margin:0}
 """
@@ -143,7 +143,8 @@ def _scene_table(folder: Path, scenes: Sequence[dict[str, Any]]) -> str:
         failed = failed_checks(rep)
         verdict = ("<td class=\"pass\">passed</td>" if rep.get("success")
                    else "<td class=\"fail\">FAILED</td>")
-        first = _h(format_check(failed[0])) if failed else ("-" if rep.get("success") else "(no check names it)")
+        line = verdict_line(rep)
+        first = _h(line.split(" - ", 1)[1]) if " - " in line else ("-" if rep.get("success") else "(no check names it)")
         f = scene_files(k)
         links = [f"<a href=\"{f[key]}\">{label}</a>" for key, label in
                  (("video", "video"), ("json", "JSON"), ("paths_png", "paths"), ("time_png", "time"))
@@ -228,7 +229,7 @@ def run_page(folder: str | Path, report: dict[str, Any], title: str | None = Non
     meta.append(f"<b>{len(scenes)}</b> new scenes")
     robots = sorted({str(s['report'].get('robot_model', '')) for s in scenes} - {""})
     if robots:
-        meta.append("robot " + ", ".join(f"<code>{_h(Path(r).name)}</code>" for r in robots))
+        meta.append("robot " + ", ".join(f"<b title=\"{_h(r)}\">{_h(robot_name(r))}</b>" for r in robots))
     if report.get("timings_s"):
         meta.append(f"total {report['timings_s'].get('total', '?')} s")
     files = [f"<a href=\"{f}\">{f}</a>" for f in ("report.json", "skill.npz") if (folder / f).exists()]

@@ -71,13 +71,9 @@ def robot_label(scene: Scene) -> str:
     name = getattr(robot, "name", None) or getattr(getattr(robot, "spec", None), "name", None)
     if name:
         return str(name)
-    from sim.resources import asset_path
+    from sim.verdict_view import robot_name
 
-    try:
-        embedded = Path(robot.source).resolve() == Path(asset_path("panda.xml")).resolve()
-    except Exception:  # noqa: BLE001 - a label only
-        embedded = False
-    return "embedded Panda" if embedded else Path(robot.source).name
+    return robot_name(robot.source)
 
 
 class Annotator:

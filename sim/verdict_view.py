@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["checks_of", "failed_checks", "first_failed", "format_value", "format_check", "verdict_line"]
+__all__ = ["checks_of", "failed_checks", "first_failed", "format_value", "format_check", "verdict_line",
+           "task_reason", "robot_name"]
 
 
 def _row(name: str, value: Any, limit: Any, passed: bool | None, counts: bool = True) -> dict[str, Any]:
@@ -97,9 +98,52 @@ def format_check(check: dict[str, Any]) -> str:
     return text
 
 
+def task_reason(task: Any) -> str:
+    """Why a task predicate failed, from its figures: the parts whose yes/no figures say no.
+
+    E.g. ``magnet_0 not lifted`` (picking), ``peg_1 not pressed`` (pressing), ``not closed``
+    (pushing); empty when the figures name nothing.
+    """
+    if not isinstance(task, dict):
+        return ""
+    parts = []
+    for value in task.values():
+        if isinstance(value, list):
+            for item in value:
+                if isinstance(item, dict):
+                    nos = [k for k, v in item.items() if v is False]
+                    if nos:
+                        parts.append(f"{item.get('name', '?')} not {nos[-1].replace('_', ' ')}")
+    parts += [f"not {k.replace('_', ' ')}" for k, v in task.items() if v is False]
+    return ", ".join(parts)
+
+
 def verdict_line(report: dict[str, Any]) -> str:
-    """``PASSED`` or ``FAILED: <first failed check>`` (``FAILED`` alone when none counts)."""
+    """``PASSED`` or ``FAILED - <first failed check>`` (``FAILED`` alone when none counts).
+
+    A failed task predicate says why in its own figures' words (:func:`task_reason`).
+    """
     if report.get("success"):
         return "PASSED"
     first = first_failed(report)
-    return "FAILED" if first is None else f"FAILED - {format_check(first)}"
+    if first is None:
+        return "FAILED"
+    text = format_check(first)
+    if "task" in str(first["name"]):
+        reason = task_reason(report.get("task"))
+        text = f"{first['name']}: {reason}" if reason else text
+    return f"FAILED - {text}"
+
+
+def robot_name(source: Any) -> str:
+    """``embedded Panda`` for the embedded model's MJCF path, else the file's name."""
+    from pathlib import Path
+
+    from sim.resources import asset_path
+
+    try:
+        if Path(str(source)).resolve() == Path(asset_path("panda.xml")).resolve():
+            return "embedded Panda"
+    except Exception:  # noqa: BLE001 - a label only
+        pass
+    return Path(str(source)).name

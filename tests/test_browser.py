@@ -1,0 +1,111 @@
+"""report.html in a real headless browser (Debian's chromium + chromium-driver, driven by selenium).
+
+The page loads with no console error, every file it links exists, its video element has
+metadata (a duration matching the video's frames) and the screenshot is not blank.
+CI installs the browser (.ci/run); a machine without it fails here, it is not skipped.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.cli import main
+
+pytestmark = pytest.mark.slow
+
+
+def _driver(width: int = 1280, height: int = 1100):
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    chromedriver = shutil.which("chromedriver")
+    if chromium is None or chromedriver is None:
+        pytest.fail("the browser test needs Debian's chromium and chromium-driver: "
+                    "apt-get install -y chromium chromium-driver (.ci/run does this)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+
+    opts = Options()
+    opts.binary_location = chromium
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                f"--window-size={width},{height}", "--hide-scrollbars", "--mute-audio"):
+        opts.add_argument(arg)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(chromedriver), options=opts)
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("browser") / "picking"
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["run", "picking", "--scenes", "1", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def loaded_page(run_folder):
+    driver = _driver()
+    try:
+        driver.get((run_folder / "report.html").as_uri())
+        deadline = time.monotonic() + 30
+        state = None
+        while time.monotonic() < deadline:
+            state = driver.execute_script(
+                "const v = document.querySelector('video');"
+                "return v ? {ready: v.readyState, duration: v.duration, error: v.error && v.error.code} : null;")
+            if state is None or state["ready"] >= 1 or state["error"]:
+                break
+            time.sleep(0.2)
+        links = driver.execute_script(
+            "return [...document.querySelectorAll('[href],[src]')]"
+            ".map(e => e.getAttribute('href') || e.getAttribute('src'));")
+        images = driver.execute_script(
+            "return [...document.querySelectorAll('img')].filter(i => i.loading !== 'lazy')"
+            ".map(i => [i.getAttribute('src'), i.complete && i.naturalWidth > 0]);")
+        logs = driver.get_log("browser")
+        png = driver.get_screenshot_as_png()
+    finally:
+        driver.quit()
+    return {"video": state, "links": links, "images": images, "logs": logs, "png": png}
+
+
+def test_page_loads_without_console_errors(loaded_page):
+    errors = [e for e in loaded_page["logs"] if e.get("level") in ("SEVERE", "ERROR")]
+    assert errors == []
+
+
+def test_every_linked_file_exists_and_images_load(loaded_page, run_folder):
+    links = [u for u in loaded_page["links"] if not u.startswith("data:")]
+    assert "scene_00.mp4" in links and "scene_00.json" in links
+    for u in links:
+        assert (run_folder / u).is_file(), f"{u} is linked but missing"
+    assert loaded_page["images"] and all(ok for _, ok in loaded_page["images"]), loaded_page["images"]
+
+
+def test_video_element_has_the_videos_duration(loaded_page, run_folder):
+    state = loaded_page["video"]
+    assert state is not None and state["error"] is None, state
+    assert state["ready"] >= 1
+    frames = json.loads((run_folder / "report.json").read_text())["scenes"][0]["report"]["video_frames"]
+    assert state["duration"] == pytest.approx(frames / 30, abs=0.1)
+
+
+def test_screenshot_is_not_blank_and_shows_the_verdict(loaded_page, tmp_path):
+    import imageio.v3 as iio
+
+    shot = tmp_path / "report.png"
+    shot.write_bytes(loaded_page["png"])
+    img = iio.imread(shot)[..., :3].astype(int)
+    assert img.shape[0] > 500 and img.shape[1] > 800
+    assert img.std() > 20
+    assert len(np.unique(img.reshape(-1, 3) // 16, axis=0)) > 50  # text, table, video, not a flat page
+    green = (img[..., 1] > img[..., 0] + 60) & (img[..., 1] > img[..., 2] + 40)
+    red = (img[..., 0] > img[..., 1] + 80) & (img[..., 0] > img[..., 2] + 80)
+    assert max(green[:300].sum(), red[:300].sum()) > 5000, "the verdict banner should lead the page"
