@@ -37,7 +37,10 @@ def test_success_exits_0_and_writes_the_report(sim_picking_npy, tmp_path, capsys
     code, out, err = _run([path, "--skill", "picking", "--via-nodes", f"{via[0]},{via[1]}",
                            "--duration", "2.5", "--report", report], capsys)
     assert code == 0, err
-    assert "SUCCESS" in out and err == ""
+    assert "SUCCESS" in out
+    # stderr carries only the rollout's progress bar (as `mccb run`'s)
+    assert "error" not in err.lower() and "Traceback" not in err
+    assert "picking: rollout" in err
     rep = json.loads(report.read_text())
     assert rep["success"] is True and [v["node"] for v in rep["via_points"]] == via
 
