@@ -75,6 +75,8 @@ def _run_task(task: tuple) -> BenchmarkRow:
         for pattern in ("scene_*", "figures/*.png"):
             for old in cell.glob(pattern):
                 old.unlink()
+        cell.mkdir(parents=True, exist_ok=True)
+        np.save(cell / "demonstrations.npy", np.asarray(data.D, float))  # for the cell's report.html
     for k, layout in enumerate(random_layouts(data.layout, n_scenes, seed)):
         X, bounded = reproduce_in_scene(reproducer, layout, data.via_nodes)
         report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report

@@ -47,7 +47,7 @@ body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans
 max-width:1280px;padding:0 16px;color:#202124;background:#fff}
 h1{font-size:22px;margin:0 0 8px}h2{font-size:17px;margin:28px 0 8px;border-bottom:1px solid #dadce0}
 .verdict{font-size:20px;font-weight:700;padding:12px 16px;border-radius:6px;color:#fff;margin:8px 0 12px}
-.verdict.pass{background:#188038}.verdict.fail{background:#c5221f}.verdict small{font-weight:400;font-size:14px;
+.verdict.pass{background:#188038}.verdict.info{background:#3c4043}.verdict.fail{background:#c5221f}.verdict small{font-weight:400;font-size:14px;
 display:block;margin-top:2px}
 table{border-collapse:collapse;margin:6px 0;font-size:13px}th,td{border:1px solid #dadce0;padding:4px 7px;
 text-align:left;vertical-align:top;white-space:nowrap}th{background:#f1f3f4;font-weight:600}
@@ -298,7 +298,13 @@ def write_benchmark_report(out: str | Path, cells: Sequence[dict[str, Any]], wal
     rows = "".join(f"<tr><th>{_h(m)}</th>" + "".join(grid.get((s, m), "<td>-</td>") for s in skills) + "</tr>"
                    for m in methods)
     sources = sorted({str(c.get("source")) for c in cells})
-    body = ["<h1>mccb benchmark sim</h1>", _verdict_block(all_scenes, "scenes over all methods and skills"),
+    n_ok = sum(bool(s["report"].get("success")) for s in all_scenes)
+    most = _most_failed(all_scenes)
+    summary = (f"<div class=\"verdict info\" id=\"verdict\">{n_ok} of {len(all_scenes)} scenes passed every check, "
+               f"over {len(methods)} methods and {len(skills)} skills"
+               + (f"<small>failed checks: {', '.join(f'{_h(n)} in {c}' for n, c in most[:3])}</small>" if most else "")
+               + "</div>")
+    body = ["<h1>mccb benchmark sim</h1>", summary,
             f"<p class=\"meta\">demonstrations: <b>{_h(', '.join(sources))}</b>; "
             f"{len(methods)} methods x {len(skills)} skills"
             + (f"; wall time {wall_time_s:.1f} s" if wall_time_s else "")
