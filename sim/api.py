@@ -71,7 +71,8 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
             targets are the layout's :meth:`~sim.skills.base.SkillLayout.via_points`.
         duration: seconds over which ``X`` is tracked (default from its length at
             0.12 m/s, at least 2 s).
-        video: write an MP4 of the rollout here.
+        video: write an MP4 of the rollout here (captioned; it ends on the verdict, the last
+            frame held for ``sim.render.VERDICT_HOLD_S``, counted in ``video_frames``).
         report: write the JSON report here.
         camera: camera name for the video (``front``, ``side``, ``top``); default the
             skill's ``default_camera`` (the view that shows its contacts).
@@ -128,24 +129,20 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
 
         recorder = TraceRecorder(scene)
         listeners.insert(0, recorder.on_tick)
-    try:
+    try:  # the renderer stays open until the verdict is known, to end the video on it
         rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=_chain(listeners))
-    except BaseException:
+        success, figures = monitor.result()
+        rep = build_report(
+            layout=layout, trajectory_skill=X, trajectory=timed_skill, rollout=rollout,
+            task_success=success, task_figures=figures, via_nodes=nodes, via_targets=targets,
+            via_tolerance=via_tolerance, reach_tolerance=tracker.config.reach_tolerance,
+            control_dt=tracker.config.control_dt, robot_model=str(scene.robot.source),
+            video=None if video is None else str(video),
+        )
         if renderer is not None:
-            renderer.close()
-        raise
-    success, figures = monitor.result()
-    rep = build_report(
-        layout=layout, trajectory_skill=X, trajectory=timed_skill, rollout=rollout,
-        task_success=success, task_figures=figures, via_nodes=nodes, via_targets=targets,
-        via_tolerance=via_tolerance, reach_tolerance=tracker.config.reach_tolerance,
-        control_dt=tracker.config.control_dt, robot_model=str(scene.robot.source),
-        video=None if video is None else str(video),
-    )
-    if renderer is not None:
-        try:
             renderer.finish(rep)  # hold the last frame with the verdict
-        finally:
+    finally:
+        if renderer is not None:
             renderer.close()
     rep["video_frames"] = None if renderer is None else renderer.frames_written
     if report is not None:

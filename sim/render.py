@@ -120,26 +120,39 @@ class Annotator:
                 r = self.size * 0.4
                 draw.ellipse((sx + swatch / 2 - r, cy - r, sx + swatch / 2 + r, cy + r), fill=rgb)
             draw.text((sx + swatch + pad, cy), label, font=self.font, fill=(255, 255, 255, 255), anchor="lm")
-        self._layer = layer
+        # Blend only where the layer draws (the band and the legend), premultiplied, in numpy.
+        rgba = np.asarray(layer, dtype=np.float32) / 255.0
+        self._regions = []
+        for y0_, y1_, x0_, x1_ in ((0, self.band_h + 1, 0, width),
+                                   (self.legend_box[1], self.legend_box[3] + 1, self.legend_box[0],
+                                    self.legend_box[2] + 1)):
+            alpha = rgba[y0_:y1_, x0_:x1_, 3:4]
+            self._regions.append(((slice(y0_, y1_), slice(x0_, x1_)), 1.0 - alpha,
+                                  255.0 * rgba[y0_:y1_, x0_:x1_, :3] * alpha))
+        self._clock_w = int(draw.textlength("t = 000.00 s", font=self.font)) + 2 * pad
 
     def __call__(self, frame: np.ndarray, t: float, verdict: tuple[bool, str] | None = None) -> np.ndarray:
         from PIL import Image, ImageDraw
 
-        img = Image.fromarray(np.ascontiguousarray(frame)).convert("RGBA")
-        img.alpha_composite(self._layer)
-        draw = ImageDraw.Draw(img)
+        out = np.array(frame, dtype=np.uint8, copy=True)
+        for box, keep, add in self._regions:
+            out[box] = (out[box] * keep + add).astype(np.uint8)
         pad = round(self.size * 0.5)
-        draw.text((self.width - pad, self.band_h / 2), f"t = {t:5.2f} s", font=self.font,
-                  fill=(255, 255, 255, 255), anchor="rm")
+        x0 = self.width - self._clock_w
+        clock = Image.fromarray(out[:self.band_h, x0:])
+        ImageDraw.Draw(clock).text((self._clock_w - pad, self.band_h / 2), f"t = {t:5.2f} s", font=self.font,
+                                   fill=(255, 255, 255), anchor="rm")
+        out[:self.band_h, x0:] = np.asarray(clock)
         if verdict is not None:
             ok, text = verdict
-            y0, y1 = self.band_h, 2 * self.band_h
-            draw.rectangle((0, y0, self.width, y1), fill=PASS_RGB if ok else FAIL_RGB)
+            banner = Image.new("RGB", (self.width, self.band_h), PASS_RGB if ok else FAIL_RGB)
+            draw = ImageDraw.Draw(banner)
             font = self.bold
             while draw.textlength(text, font=font) > self.width - 2 * pad and len(text) > 8:
                 text = text[:-5] + "..."
-            draw.text((self.width / 2, (y0 + y1) / 2), text, font=font, fill=(255, 255, 255), anchor="mm")
-        return np.asarray(img.convert("RGB"))
+            draw.text((self.width / 2, self.band_h / 2), text, font=font, fill=(255, 255, 255), anchor="mm")
+            out[self.band_h:2 * self.band_h] = np.asarray(banner)
+        return out
 
 
 def _use_backend(name: str) -> None:

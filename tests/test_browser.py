@@ -49,8 +49,7 @@ def run_folder(tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def loaded_page(run_folder):
+def _load(run_folder: Path) -> dict:
     driver = _driver()
     try:
         driver.get((run_folder / "report.html").as_uri())
@@ -76,32 +75,33 @@ def loaded_page(run_folder):
     return {"video": state, "links": links, "images": images, "logs": logs, "png": png}
 
 
-def test_page_loads_without_console_errors(loaded_page):
-    errors = [e for e in loaded_page["logs"] if e.get("level") in ("SEVERE", "ERROR")]
-    assert errors == []
+def test_report_in_a_headless_browser(run_folder, tmp_path):
+    """One page load (the run behind it is the slow part, so one test, run on one worker)."""
+    import imageio.v3 as iio
 
+    page = _load(run_folder)
 
-def test_every_linked_file_exists_and_images_load(loaded_page, run_folder):
-    links = [u for u in loaded_page["links"] if not u.startswith("data:")]
+    # no console error
+    errors = [e for e in page["logs"] if e.get("level") in ("SEVERE", "ERROR")]
+    assert errors == [], errors
+
+    # every linked file exists; the figures load
+    links = [u for u in page["links"] if not u.startswith("data:")]
     assert "scene_00.mp4" in links and "scene_00.json" in links
     for u in links:
         assert (run_folder / u).is_file(), f"{u} is linked but missing"
-    assert loaded_page["images"] and all(ok for _, ok in loaded_page["images"]), loaded_page["images"]
+    assert page["images"] and all(ok for _, ok in page["images"]), page["images"]
 
-
-def test_video_element_has_the_videos_duration(loaded_page, run_folder):
-    state = loaded_page["video"]
+    # the video element has the video's duration
+    state = page["video"]
     assert state is not None and state["error"] is None, state
     assert state["ready"] >= 1
     frames = json.loads((run_folder / "report.json").read_text())["scenes"][0]["report"]["video_frames"]
     assert state["duration"] == pytest.approx(frames / 30, abs=0.1)
 
-
-def test_screenshot_is_not_blank_and_shows_the_verdict(loaded_page, tmp_path):
-    import imageio.v3 as iio
-
+    # the screenshot is not blank, and the verdict banner leads it
     shot = tmp_path / "report.png"
-    shot.write_bytes(loaded_page["png"])
+    shot.write_bytes(page["png"])
     img = iio.imread(shot)[..., :3].astype(int)
     assert img.shape[0] > 500 and img.shape[1] > 800
     assert img.std() > 20
