@@ -41,6 +41,8 @@ __all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_file
 REPORT_NAME = "report.html"
 #: Folder of a benchmark's per-(skill, method) results, under its output folder.
 CELLS_DIR = "cells"
+#: Per-scene figures are drawn for at most this many scenes of a run, failed scenes first.
+MAX_SCENE_FIGURES = 20
 
 CSS = """
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-serif;margin:24px auto;
@@ -192,7 +194,9 @@ def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, An
                  "<table><tr><th></th><th>cartesian</th><th>tangent</th><th>laplacian</th></tr>" + rows + "</table>",
                  "<img src=\"figures/weights.png\" alt=\"alpha, beta and w\">"]
     per_scene = []
-    for s in scenes:
+    # failed scenes first, at most MAX_SCENE_FIGURES of them drawn (a long run stays quick to write)
+    drawn = sorted(scenes, key=lambda s: (bool(s["report"].get("success")), int(s["scene"])))[:MAX_SCENE_FIGURES]
+    for s in sorted(drawn, key=lambda s: int(s["scene"])):
         k = int(s["scene"])
         f = scene_files(k)
         if not (folder / f["trace"]).exists():

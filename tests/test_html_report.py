@@ -120,6 +120,20 @@ def test_page_with_named_checks_shows_the_failed_check_value_and_limit(picking_r
     assert "103.0 N" in row and "50.0 N" in row
 
 
+def test_figures_draw_the_limits_a_report_names():
+    from sim.figures import limit_of
+
+    rep = {"checks": [{"name": "max_tracking_error_m", "value": 0.01, "limit": 0.02, "passed": True},
+                      {"name": "max_force_props_n", "value": 5.0, "limit": 50, "passed": True},
+                      {"name": "max_contact_force_table_n", "value": 1.0, "limit": 80.0, "passed": True},
+                      {"name": "task_success", "value": True, "limit": True, "passed": True}]}
+    assert limit_of(rep, "tracking") == 0.02
+    assert limit_of(rep, "prop", "force") == 50.0
+    assert limit_of(rep, "table", "force") == 80.0
+    assert limit_of(rep, "task") is None  # a yes/no limit is no line to draw
+    assert limit_of({"success": True}, "tracking") is None  # an older report has none
+
+
 def test_report_without_checks_falls_back_to_its_own_keys():
     rep = {"success": True, "unstable": False, "via_tolerance_m": 0.01,
            "via_points": [{"node": 31, "min_distance_m": 0.02, "hit": False}],
