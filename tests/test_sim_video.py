@@ -119,10 +119,19 @@ def test_failed_rollout_ends_on_a_red_banner_naming_the_failed_check(tmp_path):
     assert reds > 0.5, "the verdict banner should be red"
 
 
-def test_each_skill_has_a_default_camera_of_the_scene():
+def test_each_skill_has_a_default_camera_and_a_video_without_camera_uses_it(tmp_path):
     from sim.scene import CAMERAS
-    from sim.skills import SKILLS, layout_class
+    from sim.skills import SKILLS, PressingLayout, layout_class
 
     cams = {s: layout_class(s).default_camera for s in SKILLS}
     assert set(cams.values()) <= set(CAMERAS)
-    assert cams["pressing"] == "side"
+    assert cams["pressing"] == "side"  # the pegs in view, not behind the arm
+    layout = PressingLayout()
+    X, via = layout.scripted_path(20)
+    first = {}
+    for cam in (None, "side", "front"):
+        path = tmp_path / f"{cam}.mp4"
+        sim.track(X, layout=layout, via_nodes=via, duration=1.0, video=path, camera=cam, fps=2, width=160, height=120)
+        first[cam] = iio.imread(path, index=None)[0].astype(int)
+    assert np.abs(first[None] - first["side"]).mean() < 1.0
+    assert np.abs(first[None] - first["front"]).mean() > 10
