@@ -166,10 +166,13 @@ def timeseries_figure(path: str | Path, trace: dict[str, np.ndarray], report: di
     ax1.set_ylabel("tracking error (mm)", fontsize=8)
     ax2.plot(t, trace["force_props"], color="#188038", lw=1.2, label="robot-props")
     ax2.plot(t, trace["force_table"], color="#8e24aa", lw=1.2, label="robot-table")
-    for words, color in ((("prop",), "#188038"), (("table",), "#8e24aa")):
-        lim = limit_of(report, *words, "force") or limit_of(report, *words, "contact")
-        if lim is not None:
-            ax2.axhline(lim, color=color, ls="--", lw=1, label=f"limit {words[0]} {lim:.0f} N")
+    lims = {w: limit_of(report, w, "force") or limit_of(report, w, "contact") for w in ("prop", "table")}
+    shared = limit_of(report, "contact_force") or limit_of(report, "contact", "force")  # one limit for both
+    if shared is not None and not any(lims.values()):
+        ax2.axhline(shared, color=FAILED, ls="--", lw=1, label=f"limit {shared:.0f} N")
+    for w, color in (("prop", "#188038"), ("table", "#8e24aa")):
+        if lims[w] is not None:
+            ax2.axhline(lims[w], color=color, ls="--", lw=1, label=f"limit {w} {lims[w]:.0f} N")
     ax2.set_ylabel("largest contact\nnormal force (N)", fontsize=8)
     ax2.set_ylim(bottom=0.0, top=max(1.0, 1.15 * ax2.get_ylim()[1]))
     ax2.set_xlabel("time (s)", fontsize=8)

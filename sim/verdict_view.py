@@ -64,23 +64,45 @@ def first_failed(report: dict[str, Any]) -> dict[str, Any] | None:
     return failed[0] if failed else None
 
 
+#: Units of the checks of ``mccb.sim.report/2`` (``sim.verdict``), by name.
+UNITS = {"task_success": "", "via_points": "m", "goal_reached": "m", "reachable": "nodes",
+         "tracking_error": "m", "contact_force": "N", "joint_limits": "rad", "joint_velocity": "x",
+         "end_stops": "m", "physics_stable": "warnings"}
+
+
+def _unit(name: str) -> str:
+    """The unit of a check's value: from :data:`UNITS`, else from the name's suffix or words."""
+    if name in UNITS:
+        return UNITS[name]
+    if name.endswith("_m") or name.startswith("via") or "distance" in name or "error" in name:
+        return "m"
+    if name.endswith("_n") or "force" in name:
+        return "N"
+    if name.endswith("_rad") or "joint" in name:
+        return "rad"
+    return ""
+
+
 def format_value(value: Any, name: str = "") -> str:
-    """A value for a person: metres as mm, newtons with a unit, lists shortened."""
+    """A value for a person: metres as mm, newtons and radians with their unit, lists shortened."""
     if value is None:
         return "-"
-    if isinstance(value, bool):
+    if isinstance(value, bool) or (name == "task_success" and value in (0, 1)):
         return "yes" if value else "no"
     if isinstance(value, (int, float)):
         if isinstance(value, float) and not math.isfinite(value):
             return str(value)
-        metres = name.endswith("_m") or name.startswith("via") or "distance" in name or "error" in name
-        if metres and isinstance(value, float):
+        unit = _unit(name)
+        if unit == "m":
             return f"{value * 1e3:.1f} mm"
-        if name.endswith("_n") or "force" in name:
+        if unit == "N":
             return f"{value:.1f} N"
-        if name.endswith("_rad") or "joint" in name:
-            return f"{value:.4f} rad" if isinstance(value, float) else str(value)
-        return f"{value:.4g}" if isinstance(value, float) else str(value)
+        if unit == "rad":
+            return f"{value:.4f} rad"
+        if unit == "x":
+            return f"{value:.2f}x"
+        text = f"{value:.4g}" if isinstance(value, float) else str(value)
+        return f"{text} {unit}" if unit else text
     if isinstance(value, (list, tuple)):
         text = ", ".join(format_value(v) for v in value[:6])
         return f"[{text}{', ...' if len(value) > 6 else ''}]"
@@ -90,11 +112,12 @@ def format_value(value: Any, name: str = "") -> str:
 
 
 def format_check(check: dict[str, Any]) -> str:
-    """``name: value (limit L)``, one line."""
+    """``name: value (limit L)``, one line (a yes/no check has no limit to show)."""
     name = str(check["name"])
     text = f"{name}: {format_value(check.get('value'), name)}"
-    if check.get("limit") is not None and not isinstance(check.get("limit"), bool):
-        text += f" (limit {format_value(check['limit'], name)})"
+    lim = check.get("limit")
+    if lim is not None and not isinstance(lim, bool) and name != "task_success":
+        text += f" (limit {format_value(lim, name)})"
     return text
 
 

@@ -101,35 +101,39 @@ def test_page_with_named_checks_shows_the_failed_check_value_and_limit(picking_r
     shutil.copytree(out, run)
     report = json.loads((run / "report.json").read_text())
     rep = report["scenes"][1]["report"]
-    rep["checks"] = [
-        {"name": "task_success", "value": True, "limit": True, "passed": True},
-        {"name": "via_point_31", "value": rep["via_points"][0]["min_distance_m"], "limit": 0.01, "passed": True},
-        {"name": "max_tracking_error_m", "value": 0.0512, "limit": 0.02, "passed": False},
-        {"name": "max_force_props_n", "value": 103.0, "limit": 50.0, "passed": False},
+    rep["checks"] = [  # the names and units of mccb.sim.report/2 (sim.verdict)
+        {"name": "task_success", "value": 1, "limit": 1, "passed": True},
+        {"name": "via_points", "value": rep["via_points"][0]["min_distance_m"], "limit": 0.01, "passed": True},
+        {"name": "tracking_error", "value": 0.0512, "limit": 0.02, "passed": False},
+        {"name": "contact_force", "value": 103.0, "limit": 20.0, "passed": False},
+        {"name": "joint_velocity", "value": 0.4, "limit": 1.0, "passed": True},
     ]
     rep["success"] = False
     rep["schema"] = "mccb.sim.report/2"
-    assert first_failed(rep)["name"] == "max_tracking_error_m"
-    assert verdict_line(rep) == "FAILED - max_tracking_error_m: 51.2 mm (limit 20.0 mm)"
+    assert first_failed(rep)["name"] == "tracking_error"
+    assert verdict_line(rep) == "FAILED - tracking_error: 51.2 mm (limit 20.0 mm)"
     html = write_run_report(run, report).read_text()
     assert "FAILED: 1 of 2 scenes passed" in html
-    assert "max_tracking_error_m in 1" in html and "max_force_props_n in 1" in html
+    assert "tracking_error in 1" in html and "contact_force in 1" in html
     row = html[html.index('id="scene-1"'):].split("</tr>")[0]
-    assert "max_tracking_error_m: 51.2 mm (limit 20.0 mm)" in row
+    assert "tracking_error: 51.2 mm (limit 20.0 mm)" in row
     assert row.count('class="fail"') == 3  # the verdict and the two failed checks
-    assert "103.0 N" in row and "50.0 N" in row
+    assert "103.0 N" in row and "20.0 N" in row and "0.40x" in row
+    # the time figure of scene 1 was drawn (with the limits of its checks)
+    assert (run / "figures" / "scene_01_time.png").stat().st_size > 5000
 
 
 def test_figures_draw_the_limits_a_report_names():
     from sim.figures import limit_of
 
-    rep = {"checks": [{"name": "max_tracking_error_m", "value": 0.01, "limit": 0.02, "passed": True},
-                      {"name": "max_force_props_n", "value": 5.0, "limit": 50, "passed": True},
-                      {"name": "max_contact_force_table_n", "value": 1.0, "limit": 80.0, "passed": True},
+    rep = {"checks": [{"name": "tracking_error", "value": 0.01, "limit": 0.02, "passed": True},
+                      {"name": "contact_force", "value": 5.0, "limit": 20, "passed": True},
+                      {"name": "max_force_table_n", "value": 1.0, "limit": 80.0, "passed": True},
                       {"name": "task_success", "value": True, "limit": True, "passed": True}]}
     assert limit_of(rep, "tracking") == 0.02
-    assert limit_of(rep, "prop", "force") == 50.0
+    assert limit_of(rep, "contact_force") == 20.0
     assert limit_of(rep, "table", "force") == 80.0
+    assert limit_of(rep, "prop", "force") is None
     assert limit_of(rep, "task") is None  # a yes/no limit is no line to draw
     assert limit_of({"success": True}, "tracking") is None  # an older report has none
 
