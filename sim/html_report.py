@@ -231,9 +231,11 @@ def run_page(folder: str | Path, report: dict[str, Any], title: str | None = Non
         if key in report:
             meta.append(f"{label} <b>{_h(report[key])}</b>")
     meta.append(f"<b>{len(scenes)}</b> new scenes")
-    robots = sorted({str(s['report'].get('robot_model', '')) for s in scenes} - {""})
-    if robots:
-        meta.append("robot " + ", ".join(f"<b title=\"{_h(r)}\">{_h(robot_name(r))}</b>" for r in robots))
+    robots = sorted({(str(s["report"].get("robot") or ""), str(s["report"].get("robot_model") or ""))
+                     for s in scenes} - {("", "")})
+    if robots:  # report/2 names the robot adapter ("robot"); /1 only its MJCF ("robot_model")
+        meta.append("robot " + ", ".join(f"<b title=\"{_h(path)}\">{_h(name or robot_name(path))}</b>"
+                                         for name, path in robots))
     if report.get("timings_s"):
         meta.append(f"total {report['timings_s'].get('total', '?')} s")
     files = [f"<a href=\"{f}\">{f}</a>" for f in ("report.json", "skill.npz") if (folder / f).exists()]

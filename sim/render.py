@@ -68,7 +68,8 @@ def _font(size: int, bold: bool = False):
 def robot_label(scene: Scene) -> str:
     """A short name of the scene's robot: its adapter's name, or its MJCF's file name."""
     robot = scene.robot
-    name = getattr(robot, "name", None) or getattr(getattr(robot, "spec", None), "name", None)
+    name = (getattr(getattr(robot, "adapter", None), "name", None) or getattr(robot, "name", None)
+            or getattr(getattr(robot, "spec", None), "name", None))
     if name:
         return str(name)
     from sim.verdict_view import robot_name
