@@ -115,7 +115,7 @@ def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequ
     def draw(ax, i, j):
         for d in demos:
             _line(ax, d, i, j, color=DEMO, lw=1.0)
-        for X, ok in zip(reproductions, passed):
+        for X, ok in sorted(zip(reproductions, passed), key=lambda p: not p[1]):  # failed ones on top
             _line(ax, X, i, j, color=ACHIEVED if ok else FAILED, lw=1.2, alpha=0.85)
         _points(ax, via_pts, i, j, marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8)
         _points(ax, goal_pts, i, j, marker="x", s=14, color="k", linewidths=0.8)
@@ -123,8 +123,8 @@ def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequ
     _four_views(fig, draw)
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], color=DEMO, label=f"demonstrations ({len(demos)})"),
-               Line2D([], [], color=ACHIEVED, label="reproduction, passed"),
+    handles = [Line2D([], [], color=DEMO, label=f"demonstrations ({len(demos)})")] if len(demos) else []
+    handles += [Line2D([], [], color=ACHIEVED, label="reproduction, passed"),
                Line2D([], [], color=FAILED, label="reproduction, failed"),
                Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points"),
                Line2D([], [], marker="x", ls="", color="k", label="goals")]
