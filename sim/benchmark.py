@@ -72,7 +72,7 @@ def _run_task(task: tuple) -> BenchmarkRow:
     successes, hits, goal_errors, rmses = [], [], [], []
     first_failed = None
     if cell is not None:  # an earlier benchmark's files of this cell
-        for pattern in ("scene_*", "figures/*.png"):
+        for pattern in ("scene_*", "fig_*.png"):
             for old in cell.glob(pattern):
                 old.unlink()
         cell.mkdir(parents=True, exist_ok=True)

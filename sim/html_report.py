@@ -16,7 +16,8 @@ A run's page (:func:`write_run_report`), from the folder that ``mccb run`` wrote
 Files it reads in the run folder (those absent are left out of the page):
 ``report.json``; per scene ``scene_XX.json``, ``scene_XX.mp4``, ``scene_XX_trace.npz``
 (:mod:`sim.traces`); ``demonstrations.npy`` (the preprocessed demonstrations, skill frame).
-Figures go to ``figures/``.
+Figures are written beside them, plain file names (``fig_*.png``, ``scene_XX_paths.png``,
+``scene_XX_time.png``), so a run folder stays one flat list of files.
 
 A benchmark's page (:func:`write_benchmark_report`): the matrix method x skill of success
 rate and most frequent failed check, each cell linking to its own run-style page
@@ -83,7 +84,7 @@ def _write(path: Path, text: str) -> Path:
 def scene_files(k: int) -> dict[str, str]:
     """File names of scene ``k``'s JSON, video, trace and figures (relative to the run folder)."""
     return {"json": f"scene_{k:02d}.json", "video": f"scene_{k:02d}.mp4", "trace": f"scene_{k:02d}_trace.npz",
-            "paths_png": f"figures/scene_{k:02d}_paths.png", "time_png": f"figures/scene_{k:02d}_time.png"}
+            "paths_png": f"scene_{k:02d}_paths.png", "time_png": f"scene_{k:02d}_time.png"}
 
 
 def save_scene(folder: str | Path, scene: dict[str, Any], trace: dict[str, np.ndarray] | None = None) -> None:
@@ -170,29 +171,28 @@ def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, An
     from sim.traces import load_trace
 
     body: list[str] = []
-    figdir = folder / "figures"
     demos = np.load(folder / "demonstrations.npy") if (folder / "demonstrations.npy").exists() else None
     repros = [np.asarray(s["reproduction"], float) for s in scenes if s.get("reproduction") is not None]
     if repros or demos is not None:
-        figures.paths_figure(figdir / "paths.png", demos, repros, [bool(s["report"].get("success")) for s in scenes],
+        figures.paths_figure(folder / "fig_paths.png", demos, repros, [bool(s["report"].get("success")) for s in scenes],
                              via=[_via_targets(s["report"]) for s in scenes], goals=[X[-1] for X in repros])
         body += ["<h2>Demonstrations and reproductions</h2>",
                  "<p class=\"meta\">Skill frame (m). Grey: the demonstrations learned from; blue: reproductions "
                  "in the new scenes that passed; red: those that failed.</p>",
-                 "<img src=\"figures/paths.png\" alt=\"demonstrations and reproductions\">"]
+                 "<img src=\"fig_paths.png\" alt=\"demonstrations and reproductions\">"]
     if any(s["report"].get("via_points") for s in scenes):
-        figures.via_figure(figdir / "via.png", scenes)
+        figures.via_figure(folder / "fig_via.png", scenes)
         body += ["<h2>Via points</h2>", "<p class=\"meta\">Closest approach of the tool to each via point in its "
                  "time window, per scene (red: missed), against the hit tolerance.</p>",
-                 "<img src=\"figures/via.png\" alt=\"via-point distances\">"]
+                 "<img src=\"fig_via.png\" alt=\"via-point distances\">"]
     w = report.get("weights")
     if w:
-        figures.weights_figure(figdir / "weights.png", w)
+        figures.weights_figure(folder / "fig_weights.png", w)
         rows = "".join(f"<tr><th>{k}</th>" + "".join(f"<td class=\"num\">{v:.4g}</td>" for v in w[k]) + "</tr>"
                        for k in ("alpha", "beta", "w") if k in w)
         body += ["<h2>Cost balancing: alpha, beta, w</h2>",
                  "<table><tr><th></th><th>cartesian</th><th>tangent</th><th>laplacian</th></tr>" + rows + "</table>",
-                 "<img src=\"figures/weights.png\" alt=\"alpha, beta and w\">"]
+                 "<img src=\"fig_weights.png\" alt=\"alpha, beta and w\">"]
     per_scene = []
     # failed scenes first, at most MAX_SCENE_FIGURES of them drawn (a long run stays quick to write)
     drawn = sorted(scenes, key=lambda s: (bool(s["report"].get("success")), int(s["scene"])))[:MAX_SCENE_FIGURES]
@@ -216,7 +216,7 @@ def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, An
 
 
 def run_page(folder: str | Path, report: dict[str, Any], title: str | None = None) -> str:
-    """The HTML of a run's page (see module doc); writes the figures into ``folder/figures``."""
+    """The HTML of a run's page (see module doc); writes the figures into ``folder``."""
     folder = Path(folder)
     scenes = report["scenes"]
     skill = report.get("skill", "?")
@@ -260,7 +260,6 @@ def write_run_report(folder: str | Path, report: dict[str, Any] | None = None, t
     folder = Path(folder)
     if report is None:
         report = json.loads((folder / "report.json").read_text())
-    (folder / "figures").mkdir(exist_ok=True)
     return _write(folder / REPORT_NAME, run_page(folder, report, title))
 
 

@@ -128,7 +128,7 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     data = load_demonstrations(skill, demos)  # validates the skill and the file first
     out = prepare_output(Path(out) if out is not None else Path("runs") / skill, force,
                          ["report.json", "skill.npz"])
-    for pattern in ("scene_*.mp4", "scene_*.json", "scene_*_trace.npz", "figures/*.png"):  # an earlier run's files
+    for pattern in ("scene_*.mp4", "scene_*.json", "scene_*_trace.npz", "scene_*.png", "fig_*.png"):  # earlier files
         for old in out.glob(pattern):
             old.unlink()
     t_loaded = time.perf_counter()

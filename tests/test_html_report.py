@@ -43,12 +43,12 @@ def test_page_is_self_contained_and_every_link_exists(picking_run):
     html = (out / "report.html").read_text()
     links = _links(html)
     assert "scene_00.mp4" in links and "scene_00.json" in links and "report.json" in links
-    assert any(u.startswith("figures/") and u.endswith(".png") for u in links)
+    assert {"fig_paths.png", "fig_via.png", "fig_weights.png", "scene_00_paths.png", "scene_00_time.png"} <= set(links)
     for u in links:
         assert "://" not in u and not u.startswith("/"), f"non-relative link {u}"
         assert (out / u).is_file(), f"{u} is linked but missing"
     assert "<script" not in html.lower() and "http" not in html.lower()  # no CDN, no network
-    for png in (out / "figures").glob("*.png"):
+    for png in out.glob("*.png"):
         assert png.stat().st_size < 250_000
 
 
@@ -120,7 +120,7 @@ def test_page_with_named_checks_shows_the_failed_check_value_and_limit(picking_r
     assert row.count('class="fail"') == 3  # the verdict and the two failed checks
     assert "103.0 N" in row and "20.0 N" in row and "0.40x" in row
     # the time figure of scene 1 was drawn (with the limits of its checks)
-    assert (run / "figures" / "scene_01_time.png").stat().st_size > 5000
+    assert (run / "scene_01_time.png").stat().st_size > 5000
 
 
 def test_figures_draw_the_limits_a_report_names():
