@@ -12,30 +12,34 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 Outputs ``report.html`` (:mod:`sim.html_report`: the matrix method x skill; per-scene
 reports in ``cells/<skill>/<method>/scene_XX.json``, the first failing scene of each cell
 filmed beside them), ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
-mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. One task per
+mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``) and
+``benchmark.md`` (success rate, and which of the verdict's checks fails most per method).
+Success is the verdict (:mod:`sim.verdict`): every check passed. One task per
 (skill, method) runs in a process pool; results do not depend on the number
 of workers.
 """
 
 from __future__ import annotations
 
-import csv
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from mccb.evaluation.protocol import METHODS
+from mccb.methods import METHODS
+from mccb.parallel import run_ordered
+from mccb.tables import markdown_table as _markdown_table, write_csv
+from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
+from sim.verdict import most_failed
 
-__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
+__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "write_report", "markdown_table", "run"]
 
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
-           "mean_tracking_rmse_m")
+           "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
 
 
 @dataclass(frozen=True)
@@ -46,8 +50,11 @@ class BenchmarkRow:
     scenes: int
     success_rate: float
     via_hit_rate: float | None
-    mean_goal_error_m: float
+    mean_goal_error_m: float | None  # None when a scene diverged (no goal error)
     mean_tracking_rmse_m: float
+    #: The verdict's check that failed in most scenes (sim.verdict), and in how many.
+    most_failed_check: str | None = None
+    most_failed_count: int = 0
 
 
 def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
@@ -59,51 +66,58 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
 
 
 def _run_task(task: tuple) -> BenchmarkRow:
-    skill, method, source, rail_dir, n_scenes, seed = task[:6]
-    cell = Path(task[6]) / f"{skill}" / f"{method}" if len(task) > 6 and task[6] else None  # per-scene files
+    skill, method, source, rail_dir, n_scenes, seed, robot, limits, cells = task
+    cell = Path(cells) / skill / method if cells else None  # per-scene files for report.html
     from sim.api import track
-    from mccb.evaluation.protocol import fit_methods
+    from mccb.methods import fit_methods
     from sim.pipeline import reproduce_in_scene
     from sim.randomize import random_layouts
     from sim.skill_data import load_demonstrations
 
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
     reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
-    successes, hits, goal_errors, rmses = [], [], [], []
+    successes, hits, goal_errors, rmses, reports = [], [], [], [], []
     first_failed = None
-    if cell is not None:  # an earlier benchmark's files of this cell
-        for pattern in ("scene_*", "fig_*.png"):
-            for old in cell.glob(pattern):
-                old.unlink()
+    if cell is not None:
+        from sim.html_report import save_demonstrations
+
         cell.mkdir(parents=True, exist_ok=True)
-        np.save(cell / "demonstrations.npy", np.asarray(data.D, float))  # for the cell's report.html
+        save_demonstrations(cell, data.D)  # for the cell's report.html
     for k, layout in enumerate(random_layouts(data.layout, n_scenes, seed)):
         X, bounded = reproduce_in_scene(reproducer, layout, data.via_nodes)
-        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report
+        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, robot=robot,
+                       limits=limits).report
         if cell is not None:
             _save_cell_scene(cell, k, seed, X, bounded, report)
             if first_failed is None and not report["success"]:
                 first_failed = (k, layout, X, bounded)
+        reports.append(report)
         successes.append(report["success"])
         hits.extend(v["hit"] for v in report["via_points"])
-        goal_errors.append(report["goal_error_m"] or 0.0)
+        goal_errors.append(report["goal_error_m"])  # None when the rollout diverged
         rmses.append(report["tracking_rmse_m"])
     if first_failed is not None:  # film the first failing scene (the same rollout again, deterministic)
         k, layout, X, bounded = first_failed
+        from mccb.output import atomic_path
         from sim.html_report import scene_files
 
-        res = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration,
-                    video=cell / scene_files(k)["video"], trace=True,
-                    caption={"scene": k, "n_scenes": n_scenes, "method": method})
+        with atomic_path(cell / scene_files(k)["video"]) as tmp:
+            res = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, robot=robot,
+                        limits=limits, video=tmp, trace=True,
+                        caption={"scene": k, "n_scenes": n_scenes, "method": method})
+        res.report["video"] = scene_files(k)["video"]
         _save_cell_scene(cell, k, seed, X, bounded, res.report, res.trace)
+    worst, count = most_failed(reports)
     return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
-                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
+                        float(np.mean(hits)) if hits else None,
+                        # a diverged scene has no goal error: the mean is then unknown, not 0.0 m (the best)
+                        None if None in goal_errors else float(np.mean(goal_errors)), float(np.mean(rmses)),
+                        worst, count)
 
 
 def _save_cell_scene(cell: Path, k: int, seed: int, X, bounded: bool, report: dict, trace=None) -> None:
     from sim.html_report import save_scene
 
-    cell.mkdir(parents=True, exist_ok=True)
     save_scene(cell, {"scene": k, "seed": [seed, k], "table_bound_used": bounded,
                       "reproduction": np.asarray(X).tolist(), "report": report}, trace)
 
@@ -121,51 +135,46 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
             raise InvalidInputError(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
     if source not in ("embedded", "rail"):
         raise InvalidInputError(f"source must be 'embedded' or 'rail', got {source!r}")
-    if isinstance(n_scenes, bool) or int(n_scenes) != n_scenes or n_scenes < 1:
-        raise InvalidInputError(f"the number of scenes must be at least 1, got {n_scenes}")
-    if int(workers) != workers or workers < 1:
-        raise InvalidInputError(f"workers must be a positive integer, got {workers}")
+    check_positive_int(n_scenes, "the number of scenes", error=InvalidInputError)
+    check_positive_int(workers, "workers", error=InvalidInputError)
     for s in skills:  # fail fast on a missing RAIL folder, before any process starts
         _demos_path(s, source, rail_dir)
 
 
 def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
               seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
-              on_done: Callable[[BenchmarkRow], None] | None = None,
-              out: str | Path | None = None) -> list[BenchmarkRow]:
+              on_done: Callable[[BenchmarkRow], None] | None = None, robot=None,
+              limits=None, out: str | Path | None = None) -> list[BenchmarkRow]:
     """Run the benchmark; rows ordered by skill, then method, as given.
 
-    With ``out``, every scene's report is written to ``out/cells/<skill>/<method>/scene_XX.json``
-    and the first failing scene of each (skill, method) is filmed there (``scene_XX.mp4``).
+    ``robot`` and ``limits`` are :func:`sim.track`'s (default the embedded Panda and the
+    documented limits). With ``out`` (a plain folder: ``mccb benchmark sim`` gives its
+    run folder's staging folder), every scene's report is written to
+    ``out/cells/<skill>/<method>/scene_XX.json`` and the first failing scene of each
+    (skill, method) is filmed there (``scene_XX.mp4``, with its trace).
     """
     validate(skills, methods, n_scenes, source, rail_dir, workers)
-    cells = None if out is None else str(Path(out) / "cells")
-    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, cells) for s in skills for m in methods]
-    rows: dict[tuple[str, str], BenchmarkRow] = {}
-    if workers == 1:
-        for t in tasks:
-            rows[t[:2]] = row = _run_task(t)
-            if on_done:
-                on_done(row)
-    else:
-        with ProcessPoolExecutor(max_workers=int(workers)) as pool:
-            for t, row in zip(tasks, pool.map(_run_task, tasks)):
-                rows[t[:2]] = row
-                if on_done:
-                    on_done(row)
-    return [rows[t[:2]] for t in tasks]
+    if robot is not None:  # a bad robot fails here, before any process starts
+        from sim.robots import resolve_robot
+
+        robot = resolve_robot(robot)
+        robot.locate()
+    from sim.html_report import CELLS_DIR
+
+    cells = None if out is None else str(Path(out) / CELLS_DIR)
+    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, robot, limits, cells) for s in skills for m in methods]
+    # The shared pool (mccb.parallel): results in task order, BLAS pinned to one thread per task.
+    return run_ordered(_run_task, tasks, int(workers),
+                       on_done=None if on_done is None else (lambda _i, row: on_done(row)))
 
 
 def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:
     """Write ``benchmark.csv`` and ``benchmark.md`` into ``out``."""
     out = Path(out)
     csv_path, md_path = out / "benchmark.csv", out / "benchmark.md"
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(COLUMNS)
-        for r in rows:
-            w.writerow([getattr(r, c) if not isinstance(getattr(r, c), float) else f"{getattr(r, c):.6g}"
-                        for c in COLUMNS])
+    # 6 significant digits and the csv module's "\r\n" line ends, as this file has always had.
+    write_csv(csv_path, COLUMNS, ([getattr(r, c) for c in COLUMNS] for r in rows),
+              float_format=lambda x: f"{x:.6g}", lineterminator="\r\n")
     md_path.write_text(markdown_table(rows) + (f"\nWall time {wall_time_s:.1f} s.\n" if wall_time_s else ""))
     return csv_path, md_path
 
@@ -178,27 +187,42 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
         skills = list(dict.fromkeys(r.skill for r in sub))
         methods = list(dict.fromkeys(r.method for r in sub))
         n = sub[0].scenes
-        lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
-                  "| method | " + " | ".join(skills) + " |", "|---|" + "---:|" * len(skills)]
+        table = []
         for m in methods:
             cells = []
             for s in skills:
                 r = next(x for x in sub if x.skill == s and x.method == m)
                 via = "" if r.via_hit_rate is None else f" ({r.via_hit_rate:.0%})"
                 cells.append(f"{r.success_rate:.0%}{via}")
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
-        lines.append("")
+            table.append((m, *cells))
+        lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
+                  _markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
+        # The verdict's most frequent failure per method (sim.verdict), "-" when every scene passed.
+        failing = []
+        for m in methods:
+            cells = []
+            for s in skills:
+                r = next(x for x in sub if x.skill == s and x.method == m)
+                cells.append("-" if r.most_failed_check is None else f"{r.most_failed_check} ({r.most_failed_count})")
+            failing.append((m, *cells))
+        lines += ["Check that fails most (scenes):", "",
+                  _markdown_table(("method", *skills), failing, align=("---",) + ("---",) * len(skills)), ""]
     return "\n".join(lines)
 
 
-def run(out: Path, **kwargs) -> tuple[list[BenchmarkRow], float]:
-    """Benchmark and write the tables; returns the rows and the wall time."""
+def write_report(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> Path:
+    """Write ``out/report.html`` and each cell's page, from the cells :func:`benchmark` wrote into ``out``."""
     from sim.html_report import CELLS_DIR, write_benchmark_report
 
+    return write_benchmark_report(out, [{"skill": r.skill, "method": r.method, "source": r.source,
+                                         "folder": f"{CELLS_DIR}/{r.skill}/{r.method}"} for r in rows], wall_time_s)
+
+
+def run(out: Path, **kwargs) -> tuple[list[BenchmarkRow], float]:
+    """Benchmark and write the tables and report.html into the plain folder ``out``; returns rows and wall time."""
     t0 = time.perf_counter()
     rows = benchmark(out=out, **kwargs)
     wall = time.perf_counter() - t0
     write_tables(rows, out, wall)
-    write_benchmark_report(out, [{"skill": r.skill, "method": r.method, "source": r.source,
-                                  "folder": f"{CELLS_DIR}/{r.skill}/{r.method}"} for r in rows], wall)
+    write_report(rows, out, wall)
     return rows, wall

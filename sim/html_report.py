@@ -17,7 +17,10 @@ Files it reads in the run folder (those absent are left out of the page):
 ``report.json``; per scene ``scene_XX.json``, ``scene_XX.mp4``, ``scene_XX_trace.npz``
 (:mod:`sim.traces`); ``demonstrations.npy`` (the preprocessed demonstrations, skill frame).
 Figures are written beside them, plain file names (``fig_*.png``, ``scene_XX_paths.png``,
-``scene_XX_time.png``), so a run folder stays one flat list of files.
+``scene_XX_time.png``), so a run folder stays one flat list of files. Every file is written
+atomically; given a :class:`mccb.output.RunFolder` instead of a path, through it (so it is in
+the run's manifest, replaced by ``--force`` and removed if the run fails). :func:`page_files`
+names every file a run's page may write, for the run's ``planned`` names.
 
 A benchmark's page (:func:`write_benchmark_report`): the matrix method x skill of success
 rate and most frequent failed check, each cell linking to its own run-style page
@@ -26,20 +29,28 @@ rate and most frequent failed check, each cell linking to its own run-style page
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 from collections import Counter
 from html import escape
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Iterator, Sequence
 
 import numpy as np
 
+from mccb.output import atomic_path, write_text
+
 from sim.verdict_view import checks_of, failed_checks, format_check, format_value, robot_name, verdict_line
 
-__all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "save_scene",
-           "REPORT_NAME", "CELLS_DIR"]
+__all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "save_scene", "page_files",
+           "REPORT_NAME", "CELLS_DIR", "DEMOS_NAME"]
 
 REPORT_NAME = "report.html"
+#: The preprocessed demonstrations (skill frame) the paths figure draws.
+DEMOS_NAME = "demonstrations.npy"
+#: The run-wide figures.
+FIGURE_NAMES = ("fig_paths.png", "fig_via.png", "fig_weights.png")
 #: Folder of a benchmark's per-(skill, method) results, under its output folder.
 CELLS_DIR = "cells"
 #: Per-scene figures are drawn for at most this many scenes of a run, failed scenes first.
@@ -74,11 +85,31 @@ def _page(title: str, body: Iterable[str]) -> str:
             "<body>\n" + "\n".join(body) + "\n</body></html>\n")
 
 
-def _write(path: Path, text: str) -> Path:
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    return path
+class _Folder:
+    """Where a page reads (``path``) and writes (``file``, ``write_text``) its files.
+
+    A plain folder gets atomic writes (:func:`mccb.output.atomic_path`); a
+    :class:`mccb.output.RunFolder` records each file in the run's manifest.
+    """
+
+    def __init__(self, folder: "str | os.PathLike | Any"):
+        self.run = None if isinstance(folder, (str, os.PathLike)) else folder
+        self.path = Path(folder) if self.run is None else Path(self.run.out)
+
+    @contextlib.contextmanager
+    def file(self, name: str) -> Iterator[Path]:
+        cm = atomic_path(self.path / name) if self.run is None else self.run.file(name)
+        with cm as tmp:
+            yield tmp
+
+    def write_text(self, name: str, text: str) -> Path:
+        if self.run is None:
+            return write_text(self.path / name, text)
+        return self.run.write_text(name, text)
+
+
+def _folder(folder: "str | os.PathLike | _Folder | Any") -> _Folder:
+    return folder if isinstance(folder, _Folder) else _Folder(folder)
 
 
 def scene_files(k: int) -> dict[str, str]:
@@ -87,15 +118,29 @@ def scene_files(k: int) -> dict[str, str]:
             "paths_png": f"scene_{k:02d}_paths.png", "time_png": f"scene_{k:02d}_time.png"}
 
 
-def save_scene(folder: str | Path, scene: dict[str, Any], trace: dict[str, np.ndarray] | None = None) -> None:
+def page_files(n_scenes: int) -> list[str]:
+    """Every name a run's page and its per-scene files may take (besides the videos), for ``planned``."""
+    names = [DEMOS_NAME, REPORT_NAME, *FIGURE_NAMES]
+    for k in range(n_scenes):
+        f = scene_files(k)
+        names += [f["json"], f["trace"], f["paths_png"], f["time_png"]]
+    return names
+
+
+def save_demonstrations(folder: "str | Path | Any", D: np.ndarray) -> None:
+    """Write the preprocessed demonstrations (``DEMOS_NAME``) the paths figure draws."""
+    with _folder(folder).file(DEMOS_NAME) as tmp:
+        np.save(tmp, np.asarray(D, float))
+
+
+def save_scene(folder: "str | Path | Any", scene: dict[str, Any], trace: dict[str, np.ndarray] | None = None) -> None:
     """Write one scene's JSON (``{"scene", "seed", ..., "report"}``) and its trace into ``folder``."""
-    folder = Path(folder)
+    folder = _folder(folder)
     names = scene_files(int(scene["scene"]))
-    _write(folder / names["json"], json.dumps(scene, indent=1) + "\n")
+    folder.write_text(names["json"], json.dumps(scene, indent=1) + "\n")
     if trace is not None:
-        tmp = folder / (names["trace"] + ".part.npz")
-        np.savez_compressed(tmp, **trace)
-        tmp.replace(folder / names["trace"])
+        with folder.file(names["trace"]) as tmp:
+            np.savez_compressed(tmp, **trace)
 
 
 # -- the run page ---------------------------------------------------------------------------
@@ -166,28 +211,32 @@ def _via_targets(rep: dict[str, Any]) -> np.ndarray:
     return np.array([v["target"] for v in rep.get("via_points", [])], float).reshape(-1, 3)
 
 
-def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, Any]]) -> list[str]:
+def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, Any]]) -> list[str]:
     from sim import figures
     from sim.traces import load_trace
 
+    folder = out.path
     body: list[str] = []
-    demos = np.load(folder / "demonstrations.npy") if (folder / "demonstrations.npy").exists() else None
+    demos = np.load(folder / DEMOS_NAME) if (folder / DEMOS_NAME).exists() else None
     repros = [np.asarray(s["reproduction"], float) for s in scenes if s.get("reproduction") is not None]
     if repros or demos is not None:
-        figures.paths_figure(folder / "fig_paths.png", demos, repros, [bool(s["report"].get("success")) for s in scenes],
-                             via=[_via_targets(s["report"]) for s in scenes], goals=[X[-1] for X in repros])
+        with out.file("fig_paths.png") as tmp:
+            figures.paths_figure(tmp, demos, repros, [bool(s["report"].get("success")) for s in scenes],
+                                 via=[_via_targets(s["report"]) for s in scenes], goals=[X[-1] for X in repros])
         body += ["<h2>Demonstrations and reproductions</h2>",
                  "<p class=\"meta\">Skill frame (m). Grey: the demonstrations learned from; blue: reproductions "
                  "in the new scenes that passed; red: those that failed.</p>",
                  "<img src=\"fig_paths.png\" alt=\"demonstrations and reproductions\">"]
     if any(s["report"].get("via_points") for s in scenes):
-        figures.via_figure(folder / "fig_via.png", scenes)
+        with out.file("fig_via.png") as tmp:
+            figures.via_figure(tmp, scenes)
         body += ["<h2>Via points</h2>", "<p class=\"meta\">Closest approach of the tool to each via point in its "
                  "time window, per scene (red: missed), against the hit tolerance.</p>",
                  "<img src=\"fig_via.png\" alt=\"via-point distances\">"]
     w = report.get("weights")
     if w:
-        figures.weights_figure(folder / "fig_weights.png", w)
+        with out.file("fig_weights.png") as tmp:
+            figures.weights_figure(tmp, w)
         rows = "".join(f"<tr><th>{k}</th>" + "".join(f"<td class=\"num\">{v:.4g}</td>" for v in w[k]) + "</tr>"
                        for k in ("alpha", "beta", "w") if k in w)
         body += ["<h2>Cost balancing: alpha, beta, w</h2>",
@@ -202,8 +251,10 @@ def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, An
         if not (folder / f["trace"]).exists():
             continue
         tr = load_trace(folder / f["trace"])
-        figures.tracking_figure(folder / f["paths_png"], tr, _via_targets(s["report"]))
-        figures.timeseries_figure(folder / f["time_png"], tr, s["report"])
+        with out.file(f["paths_png"]) as tmp:
+            figures.tracking_figure(tmp, tr, _via_targets(s["report"]))
+        with out.file(f["time_png"]) as tmp:
+            figures.timeseries_figure(tmp, tr, s["report"])
         status = "passed" if s["report"].get("success") else "FAILED"
         per_scene.append(f"<details{' open' if not per_scene else ''}><summary>scene {k}: {status}</summary>"
                          f"<img loading=\"lazy\" src=\"{f['paths_png']}\" alt=\"scene {k} planned vs achieved\">"
@@ -215,9 +266,10 @@ def _figures(folder: Path, report: dict[str, Any], scenes: Sequence[dict[str, An
     return body
 
 
-def run_page(folder: str | Path, report: dict[str, Any], title: str | None = None) -> str:
+def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | None = None) -> str:
     """The HTML of a run's page (see module doc); writes the figures into ``folder``."""
-    folder = Path(folder)
+    out = _folder(folder)
+    folder = out.path
     scenes = report["scenes"]
     skill = report.get("skill", "?")
     title = title or f"mccb run {skill}"
@@ -251,16 +303,21 @@ def run_page(folder: str | Path, report: dict[str, Any], title: str | None = Non
             body.append(f"<figure><video controls preload=\"metadata\" src=\"{scene_files(k)['video']}\"></video>"
                         f"<figcaption>scene {k}: {status}</figcaption></figure>")
         body.append("</div>")
-    body += _figures(folder, report, scenes)
+    body += _figures(out, report, scenes)
     return _page(title, body)
 
 
-def write_run_report(folder: str | Path, report: dict[str, Any] | None = None, title: str | None = None) -> Path:
-    """Write ``folder/report.html`` for the run in ``folder`` (its ``report.json`` when ``report`` is None)."""
-    folder = Path(folder)
+def write_run_report(folder: "str | Path | Any", report: dict[str, Any] | None = None,
+                     title: str | None = None) -> Path:
+    """Write ``folder/report.html`` for the run in ``folder`` (its ``report.json`` when ``report`` is None).
+
+    ``folder`` is a path or a :class:`mccb.output.RunFolder` (the page and figures then go
+    through it).
+    """
+    out = _folder(folder)
     if report is None:
-        report = json.loads((folder / "report.json").read_text())
-    return _write(folder / REPORT_NAME, run_page(folder, report, title))
+        report = json.loads((out.path / "report.json").read_text())
+    return out.write_text(REPORT_NAME, run_page(out, report, title))
 
 
 # -- the benchmark page ---------------------------------------------------------------------
@@ -318,4 +375,4 @@ def write_benchmark_report(out: str | Path, cells: Sequence[dict[str, Any]], wal
             "<table id=\"matrix\"><tr><th>method</th>" + head + "</tr>" + rows + "</table>",
             "<p class=\"meta\">Each cell: share of scenes that passed every check (links to the cell's "
             "per-scene report), the check that failed most often, and the video of the first failing scene.</p>"]
-    return _write(out / REPORT_NAME, _page("mccb benchmark sim", body))
+    return write_text(out / REPORT_NAME, _page("mccb benchmark sim", body))
