@@ -12,7 +12,8 @@ Three pieces, used by every writer of every command:
   the inputs, and an existing file is replaced only with ``--force``.
 * :class:`RunFolder` -- an output *folder* (``mccb run --out``, ``mccb
   benchmark sim --out``, ``mccb evaluate --out``) holds a manifest
-  (:data:`MANIFEST`) of the files a run wrote. ``--force`` removes exactly
+  (:data:`MANIFEST`) of the files a run wrote (plain names, or relative paths
+  such as ``cells/picking/mccb/scene_00.json`` for a run with sub-folders). ``--force`` removes exactly
   those (and the files the new run is about to write); nothing else in the
   folder is touched. An exclusive lock (:data:`LOCK`, ``fcntl.flock``) keeps a
   second run out while one is writing. If the run fails or is interrupted, the
@@ -185,6 +186,26 @@ def check_output_file(path: str | os.PathLike, option: str, *, force: bool = Fal
     return p
 
 
+def _run_name(name: object) -> bool:
+    """A name a run may write: a plain file name or a relative ``a/b/c`` path inside the folder.
+
+    No absolute path, no ``..`` or ``.`` part, no hidden part (temporary files, staging folders),
+    not the manifest or the lock.
+    """
+    if not isinstance(name, str) or not name or name in (MANIFEST, LOCK) or "\\" in name:
+        return False
+    parts = name.split("/")
+    return all(p and not p.startswith(".") for p in parts)
+
+
+def _inside(out: Path, path: Path) -> bool:
+    """Whether ``path``'s folder is ``out`` or below it (no sub-folder is a link out of it)."""
+    try:
+        return path.parent.resolve().is_relative_to(out.resolve())
+    except OSError:
+        return False
+
+
 def read_manifest(folder: str | os.PathLike) -> dict | None:
     """The manifest of a run folder, or None if it has none (or an unreadable one)."""
     try:
@@ -193,9 +214,8 @@ def read_manifest(folder: str | os.PathLike) -> dict | None:
         return None
     if not isinstance(data, dict) or not isinstance(data.get("files"), list):
         return None
-    # Only plain names inside the folder: a tampered manifest must not delete files elsewhere.
-    data["files"] = [f for f in data["files"] if isinstance(f, str) and f and Path(f).name == f
-                     and f not in (MANIFEST, LOCK)]
+    # Only names inside the folder: a tampered manifest must not delete files elsewhere.
+    data["files"] = [f for f in data["files"] if _run_name(f) and _inside(Path(folder), Path(folder) / f)]
     return data
 
 
@@ -209,6 +229,10 @@ class RunFolder:
     never leaves the old report beside new files. Leaving it normally writes the
     manifest; leaving it by an exception (or Ctrl-C) removes what this run wrote,
     and the folder itself if this run created it.
+
+    Names are plain file names, or relative paths (``cells/picking/mccb/scene_00.json``)
+    whose sub-folders are created as needed and removed again when a removal leaves
+    them empty.
 
     Args:
         out: The folder (``--out``).
@@ -268,8 +292,7 @@ class RunFolder:
                 raise OutputPathError(f"{out} already holds an earlier run ({shown}); pass --force to replace "
                                       f"it, or choose another {self.option}")
             for name in earlier:  # --force: the old report goes first, before any new file exists
-                with contextlib.suppress(FileNotFoundError):
-                    (out / name).unlink()
+                self._remove(name)
             self._write_manifest(complete=False)
         except BaseException:
             self._release(failed=True)
@@ -313,7 +336,7 @@ class RunFolder:
     def _earlier_files(self) -> list[str]:
         manifest = read_manifest(self.out)
         names = set(manifest["files"]) if manifest else set()
-        names.update(n for n in self.planned if (self.out / n).exists())
+        names.update(n for n in self.planned if (self.out / n).exists() and _inside(self.out, self.out / n))
         if self.patterns:
             for p in self.out.iterdir():
                 if any(fnmatch.fnmatch(p.name, pat) for pat in self.patterns) and not p.name.startswith("."):
@@ -323,27 +346,52 @@ class RunFolder:
     # -- writing ----------------------------------------------------------------------------
     def path(self, name: str) -> Path:
         """The final path of ``name`` in the folder (not yet recorded as written)."""
-        if Path(name).name != name or name in (MANIFEST, LOCK):
-            raise ValueError(f"not a plain file name: {name!r}")
-        return self.out / name
+        if not _run_name(name):
+            raise ValueError(f"not a file name or a relative a/b path inside the folder: {name!r}")
+        path = self.out / name
+        if "/" in name and not _inside(self.out, path):
+            raise ValueError(f"{name!r} leads out of the folder {self.out}")
+        return path
+
+    def _target(self, name: str) -> Path:
+        """:meth:`path`, its sub-folders created."""
+        path = self.path(name)
+        if "/" in name:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if not _inside(self.out, path):  # a link made in the meantime
+                raise ValueError(f"{name!r} leads out of the folder {self.out}")
+        return path
+
+    def _remove(self, name: str) -> None:
+        """Remove ``name`` and the sub-folders its removal leaves empty (never ``out`` itself)."""
+        path = self.out / name
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+        for parent in path.parents:
+            if parent == self.out or not _inside(self.out, parent):
+                break
+            try:
+                parent.rmdir()  # only if empty
+            except OSError:
+                break
 
     @contextlib.contextmanager
     def file(self, name: str) -> Iterator[Path]:
         """Yield a temporary path for ``name``; on success it is renamed into place and recorded."""
-        final = self.path(name)
+        final = self._target(name)
         with atomic_path(final) as tmp:
             yield tmp
         self._record(name)
 
     def write_text(self, name: str, text: str) -> Path:
         """Write ``name`` atomically and record it."""
-        path = write_text(self.path(name), text)
+        path = write_text(self._target(name), text)
         self._record(name)
         return path
 
     def adopt(self, tmp: str | os.PathLike, name: str) -> Path:
         """Move a finished file (in the same file system) into the folder as ``name`` and record it."""
-        final = self.path(name)
+        final = self._target(name)
         os.replace(tmp, final)
         self._record(name)
         return final
@@ -353,14 +401,15 @@ class RunFolder:
         """A hidden scratch folder inside the run folder, for writers that name their own files.
 
         Every file left in it when the block succeeds is moved into the run folder and
-        recorded; the scratch folder is removed in any case.
+        recorded, under the same relative path (sub-folders included); the scratch folder
+        is removed in any case.
         """
         tmpdir = Path(tempfile.mkdtemp(prefix=".mccb-staging-", dir=self.out))
         try:
             yield tmpdir
-            for p in sorted(tmpdir.iterdir()):
-                if p.is_file():
-                    self.adopt(p, p.name)
+            for p in sorted(tmpdir.rglob("*")):
+                if p.is_file() and not p.is_symlink():
+                    self.adopt(p, p.relative_to(tmpdir).as_posix())
         finally:
             shutil.rmtree(tmpdir, ignore_errors=True)
 
@@ -385,7 +434,7 @@ class RunFolder:
                 if failed:
                     for name in self.written:
                         with contextlib.suppress(OSError):
-                            (self.out / name).unlink()
+                            self._remove(name)
                     self.written.clear()
                     if self._owns_manifest:
                         with contextlib.suppress(OSError):

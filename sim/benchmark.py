@@ -9,7 +9,9 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 ``mccb``), the ProMP conditioned on the same points, and the DMP
 (goal-conditioned; via points not enforced, but scored).
 
-Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
+Outputs ``report.html`` (:mod:`sim.html_report`: the matrix method x skill; per-scene
+reports in ``cells/<skill>/<method>/scene_XX.json``, the first failing scene of each cell
+filmed beside them), ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
 mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``) and
 ``benchmark.md`` (success rate, and which of the verdict's checks fails most per method).
 Success is the verdict (:mod:`sim.verdict`): every check passed. One task per
@@ -34,7 +36,7 @@ from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
 from sim.verdict import most_failed
 
-__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
+__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "write_report", "markdown_table", "run"]
 
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
            "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
@@ -64,7 +66,8 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
 
 
 def _run_task(task: tuple) -> BenchmarkRow:
-    skill, method, source, rail_dir, n_scenes, seed, robot, limits = task
+    skill, method, source, rail_dir, n_scenes, seed, robot, limits, cells = task
+    cell = Path(cells) / skill / method if cells else None  # per-scene files for report.html
     from sim.api import track
     from mccb.methods import fit_methods
     from sim.pipeline import reproduce_in_scene
@@ -74,21 +77,49 @@ def _run_task(task: tuple) -> BenchmarkRow:
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
     reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
     successes, hits, goal_errors, rmses, reports = [], [], [], [], []
-    for layout in random_layouts(data.layout, n_scenes, seed):
-        X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)
+    first_failed = None
+    if cell is not None:
+        from sim.html_report import save_demonstrations
+
+        cell.mkdir(parents=True, exist_ok=True)
+        save_demonstrations(cell, data.D)  # for the cell's report.html
+    for k, layout in enumerate(random_layouts(data.layout, n_scenes, seed)):
+        X, bounded = reproduce_in_scene(reproducer, layout, data.via_nodes)
         report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, robot=robot,
                        limits=limits).report
+        if cell is not None:
+            _save_cell_scene(cell, k, seed, X, bounded, report)
+            if first_failed is None and not report["success"]:
+                first_failed = (k, layout, X, bounded)
         reports.append(report)
         successes.append(report["success"])
         hits.extend(v["hit"] for v in report["via_points"])
         goal_errors.append(report["goal_error_m"])  # None when the rollout diverged
         rmses.append(report["tracking_rmse_m"])
+    if first_failed is not None:  # film the first failing scene (the same rollout again, deterministic)
+        k, layout, X, bounded = first_failed
+        from mccb.output import atomic_path
+        from sim.html_report import scene_files
+
+        with atomic_path(cell / scene_files(k)["video"]) as tmp:
+            res = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, robot=robot,
+                        limits=limits, video=tmp, trace=True,
+                        caption={"scene": k, "n_scenes": n_scenes, "method": method})
+        res.report["video"] = scene_files(k)["video"]
+        _save_cell_scene(cell, k, seed, X, bounded, res.report, res.trace)
     worst, count = most_failed(reports)
     return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
                         float(np.mean(hits)) if hits else None,
                         # a diverged scene has no goal error: the mean is then unknown, not 0.0 m (the best)
                         None if None in goal_errors else float(np.mean(goal_errors)), float(np.mean(rmses)),
                         worst, count)
+
+
+def _save_cell_scene(cell: Path, k: int, seed: int, X, bounded: bool, report: dict, trace=None) -> None:
+    from sim.html_report import save_scene
+
+    save_scene(cell, {"scene": k, "seed": [seed, k], "table_bound_used": bounded,
+                      "reproduction": np.asarray(X).tolist(), "report": report}, trace)
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
@@ -113,11 +144,14 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
 def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
               seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
               on_done: Callable[[BenchmarkRow], None] | None = None, robot=None,
-              limits=None) -> list[BenchmarkRow]:
+              limits=None, out: str | Path | None = None) -> list[BenchmarkRow]:
     """Run the benchmark; rows ordered by skill, then method, as given.
 
     ``robot`` and ``limits`` are :func:`sim.track`'s (default the embedded Panda and the
-    documented limits).
+    documented limits). With ``out`` (a plain folder: ``mccb benchmark sim`` gives its
+    run folder's staging folder), every scene's report is written to
+    ``out/cells/<skill>/<method>/scene_XX.json`` and the first failing scene of each
+    (skill, method) is filmed there (``scene_XX.mp4``, with its trace).
     """
     validate(skills, methods, n_scenes, source, rail_dir, workers)
     if robot is not None:  # a bad robot fails here, before any process starts
@@ -125,7 +159,10 @@ def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = ME
 
         robot = resolve_robot(robot)
         robot.locate()
-    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, robot, limits) for s in skills for m in methods]
+    from sim.html_report import CELLS_DIR
+
+    cells = None if out is None else str(Path(out) / CELLS_DIR)
+    tasks = [(s, m, source, rail_dir, int(n_scenes), seed, robot, limits, cells) for s in skills for m in methods]
     # The shared pool (mccb.parallel): results in task order, BLAS pinned to one thread per task.
     return run_ordered(_run_task, tasks, int(workers),
                        on_done=None if on_done is None else (lambda _i, row: on_done(row)))
@@ -173,10 +210,19 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
     return "\n".join(lines)
 
 
+def write_report(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> Path:
+    """Write ``out/report.html`` and each cell's page, from the cells :func:`benchmark` wrote into ``out``."""
+    from sim.html_report import CELLS_DIR, write_benchmark_report
+
+    return write_benchmark_report(out, [{"skill": r.skill, "method": r.method, "source": r.source,
+                                         "folder": f"{CELLS_DIR}/{r.skill}/{r.method}"} for r in rows], wall_time_s)
+
+
 def run(out: Path, **kwargs) -> tuple[list[BenchmarkRow], float]:
-    """Benchmark and write the tables; returns the rows and the wall time."""
+    """Benchmark and write the tables and report.html into the plain folder ``out``; returns rows and wall time."""
     t0 = time.perf_counter()
-    rows = benchmark(**kwargs)
+    rows = benchmark(out=out, **kwargs)
     wall = time.perf_counter() - t0
     write_tables(rows, out, wall)
+    write_report(rows, out, wall)
     return rows, wall

@@ -5,7 +5,8 @@
 constraints (start, goal, via points from the props) and solves it, adding
 the table as an inequality constraint only where the equality-constrained
 reproduction would dip below it; :func:`run_skill` does the whole job and
-writes ``report.json``, ``skill.npz`` and a video.
+writes ``report.json``, ``skill.npz``, a video, per-scene ``scene_XX.json`` and
+``scene_XX_trace.npz`` and ``report.html`` (:mod:`sim.html_report`).
 
 ``report.json`` (schema ``mccb.sim.run/1``):
 
@@ -93,6 +94,8 @@ class RunResult:
 
     report: dict[str, Any]
     out: Path
+    #: The run's ``report.html`` (:mod:`sim.html_report`).
+    html: Path | None = None
 
     @property
     def success_rate(self) -> float:
@@ -101,7 +104,7 @@ class RunResult:
 
 def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10, seed: int = 0,
               out: str | Path | None = None, video: str = "first", force: bool = False,
-              camera: str = "front", prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
+              camera: str | None = None, prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
               progress: Callable[[str], None] | None = None, bar: Callable[[int], Any] | None = None,
               robot: Any = None, limits: Any = None) -> RunResult:
     """Learn ``skill`` from demonstrations and validate it in ``n_scenes`` new scenes.
@@ -114,7 +117,7 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         out: Output folder (default ``runs/<skill>``).
         video: ``"first"`` (the first scene), ``"all"`` or ``"none"``.
         force: Replace an earlier run in ``out``.
-        camera: Video camera.
+        camera: Video camera (default the skill's ``default_camera``).
         prop_range, start_range: Largest prop and start offsets of new scenes (m).
         progress: Called with status lines.
         bar: ``bar(total)`` returns a progress bar with ``update()``/``close()``.
@@ -134,14 +137,18 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     check_budget(data.duration, n_scenes, what="--scenes" if demos is None else f"--scenes with {demos}")
 
     filmed = [k for k in range(n_scenes) if video == "all" or (video == "first" and k == 0)]
-    planned = ["report.json", "skill.npz", *(f"scene_{k:02d}.mp4" for k in filmed)]
+    from sim.html_report import page_files, write_run_report
+
+    # report.html, its figures, demonstrations.npy and the per-scene JSON and traces it reads
+    planned = ["report.json", "skill.npz", *(f"scene_{k:02d}.mp4" for k in filmed), *page_files(n_scenes)]
     # Output safety (issue 9): locked, an earlier run replaced only with force and only its files,
     # this run's files removed again if it fails or is interrupted; the report is written last.
     with RunFolder(Path(out) if out is not None else Path("runs") / skill, force, planned=planned,
                    command="mccb run", inputs=[] if demos is None else [demos]) as folder:
         report = _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say, bar,
                          t_start, robot=robot, limits=limits)
-    return RunResult(report=report, out=folder.out)
+        html = write_run_report(folder, report)  # after report.json: reads the scenes' files
+    return RunResult(report=report, out=folder.out, html=html)
 
 
 def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say, bar, t_start, *,
@@ -166,6 +173,9 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
 def _scenes(folder, skill, data, model, layouts, n_scenes, seed, video, camera, prop_range, start_range, pbar,
             t_start, t_loaded, t_learned, *, robot=None, limits=None):
     from sim.api import track
+    from sim.html_report import save_demonstrations, save_scene
+
+    save_demonstrations(folder, data.D)  # for report.html's figures
 
     out = folder.out
     scenes, videos, t_reproduce, t_sim = [], [], 0.0, 0.0
@@ -174,20 +184,22 @@ def _scenes(folder, skill, data, model, layouts, n_scenes, seed, video, camera, 
         X, bounded = reproduce_in_scene(model, layout, data.via_nodes)
         t1 = time.perf_counter()
         film = video == "all" or (video == "first" and k == 0)
+        caption = {"scene": k, "n_scenes": n_scenes, "method": "mccb"}
         if film:
             name = f"scene_{k:02d}.mp4"
             with folder.file(name) as tmp:
                 result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, video=tmp,
-                               camera=camera, robot=robot, limits=limits)
+                               camera=camera, robot=robot, limits=limits, caption=caption, trace=True)
             result.report["video"] = str(out / name)
             videos.append(name)
         else:
             result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, camera=camera,
-                           robot=robot, limits=limits)
+                           robot=robot, limits=limits, caption=caption, trace=True)
         t_reproduce += t1 - t0
         t_sim += time.perf_counter() - t1
         scenes.append({"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
                        "report": result.report})
+        save_scene(folder, scenes[-1], result.trace)  # scene_XX.json, scene_XX_trace.npz for report.html
         if pbar is not None:
             pbar.update(1)
 

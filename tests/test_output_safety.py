@@ -114,6 +114,53 @@ def test_a_tampered_manifest_cannot_delete_files_outside_the_run(tmp_path):
     assert outside.read_text() == "keep"
 
 
+def test_a_run_with_sub_folders_records_them_and_force_or_failure_removes_exactly_them(tmp_path):
+    out = tmp_path / "out"
+    mine = _user_files(out)
+    (out / "cells").mkdir()
+    (out / "cells" / "notes.txt").write_text("the user's")  # beside the run's sub-folders: kept
+    with RunFolder(out, planned=["t.csv"]) as run:
+        run.write_text("t.csv", "1\n")
+        run.write_text("cells/picking/mccb/scene_00.json", "{}")
+        with run.staging() as staging:  # a worker's files, sub-folders and all
+            (staging / "cells" / "picking" / "dmp").mkdir(parents=True)
+            (staging / "cells" / "picking" / "dmp" / "scene_00.json").write_text("{}")
+    assert read_manifest(out)["files"] == ["cells/picking/dmp/scene_00.json", "cells/picking/mccb/scene_00.json",
+                                           "t.csv"]
+    assert not [p for p in out.iterdir() if p.name.startswith(".mccb-staging")]
+    with pytest.raises(ValueError, match="--force"):
+        with RunFolder(out, planned=["t.csv"]):
+            pass
+    with RunFolder(out, force=True, planned=["t.csv"]) as run:
+        # the earlier run's cells are gone, their emptied folders too, the user's file stays
+        assert sorted(p.relative_to(out).as_posix() for p in (out / "cells").rglob("*")) == ["cells/notes.txt"]
+        run.write_text("t.csv", "2\n")
+    with pytest.raises(RuntimeError):
+        with RunFolder(out, force=True, planned=["t.csv"]) as run:
+            run.write_text("cells/pushing/dmp/scene_00.json", "{}")
+            raise RuntimeError("the run fails")
+    assert not (out / "cells" / "pushing").exists() and (out / "cells" / "notes.txt").read_text() == "the user's"
+    assert {k: v for k, v in _snapshot(out).items() if k in mine} == mine
+    for bad in ("../x.csv", "cells/../../x.csv", "/tmp/x.csv", "cells/.hidden", "a//b", MANIFEST):
+        with pytest.raises(ValueError, match="not a file name"):
+            RunFolder(out).path(bad)
+
+
+def test_a_manifest_cannot_reach_out_of_the_folder_through_a_linked_sub_folder(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "precious.txt").write_text("keep")
+    (out / "cells").symlink_to(elsewhere)
+    (out / MANIFEST).write_text(json.dumps({"files": ["cells/precious.txt", "x.csv"]}))
+    with RunFolder(out, force=True, planned=["x.csv"]) as run:
+        run.write_text("x.csv", "1")
+        with pytest.raises(ValueError, match="leads out of the folder"):
+            run.write_text("cells/y.json", "{}")
+    assert (elsewhere / "precious.txt").read_text() == "keep" and not (elsewhere / "y.json").exists()
+
+
 def test_the_second_run_into_a_locked_folder_is_refused(tmp_path):
     out = tmp_path / "out"
     with RunFolder(out, planned=["a.csv"]):
@@ -278,10 +325,15 @@ def test_run_keeps_the_users_videos_and_force_replaces_only_its_own(tmp_path, ca
     report = json.loads((out / "report.json").read_text())
     assert report["videos"] == ["scene_00.mp4"]
     assert {k: v for k, v in _snapshot(out).items() if k in mine} == mine
-    assert read_manifest(out)["files"] == ["report.json", "scene_00.mp4", "skill.npz"]
+    page = ["demonstrations.npy", "fig_paths.png", "fig_via.png", "fig_weights.png", "report.html"]  # report.html's
+    scene = ["scene_{:02d}.json", "scene_{:02d}_paths.png", "scene_{:02d}_time.png", "scene_{:02d}_trace.npz"]
+    assert read_manifest(out)["files"] == sorted(["report.json", "scene_00.mp4", "skill.npz", *page,
+                                                  *(f.format(k) for k in (0, 1) for f in scene)])
     capsys.readouterr()
     assert main(["run", "pushing", "--scenes", "1", "--video", "none", "--out", str(out), "--force"]) == 0
-    assert sorted(_snapshot(out)) == sorted([*mine, "report.json", "skill.npz", MANIFEST])  # our old video gone
+    # our old video and scene 1's files gone
+    assert sorted(_snapshot(out)) == sorted([*mine, "report.json", "skill.npz", *page, *(f.format(0) for f in scene),
+                                             MANIFEST])
     assert {k: v for k, v in _snapshot(out).items() if k in mine} == mine
     assert json.loads((out / "report.json").read_text())["n_scenes"] == 1
 
@@ -387,7 +439,10 @@ def test_two_runs_into_one_folder_the_second_exits_2(tmp_path):
         "or choose another --out")
     manifest = read_manifest(out)
     assert manifest["command"] == "mccb run" and manifest["complete"] is False  # still the first run's
-    assert manifest["files"] == ["skill.npz"] or manifest["files"] == []
+    # what the first run has written so far: its model, report.html's inputs, no report
+    written = set(manifest["files"])
+    assert written <= {"skill.npz", "demonstrations.npy"} | {f"scene_{k:02d}{e}" for k in range(60)
+                                                             for e in (".json", "_trace.npz")}, written
     _ctrl_c(first)
     first.communicate(timeout=120)
     assert first.returncode == 130

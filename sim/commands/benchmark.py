@@ -13,7 +13,7 @@ HELP = "success rate of every method on every skill in K new scenes"
 DESCRIPTION = ("For each skill and method (the five MCCB weightings, ProMP, DMP) learn from the demonstrations, "
                "reproduce in K new scenes, track in MuJoCo, and tabulate task success and via-point hits "
                "(benchmark.csv, benchmark.md in --out).")
-FILES = ("benchmark.csv", "benchmark.md")
+FILES = ("benchmark.csv", "benchmark.md", "report.html")
 
 
 def _methods() -> list[str]:
@@ -43,21 +43,25 @@ def run(args: argparse.Namespace) -> int:
 
     from mccb.cli import echo
     from mccb.output import RunFolder
-    from sim.benchmark import benchmark, markdown_table, validate, write_tables
+    from sim.benchmark import benchmark, markdown_table, validate, write_report, write_tables
 
     workers = options.cap_workers(args.workers, len(args.skills) * len(args.methods))
     validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers)
     limits = limits_of(args)
     with RunFolder(args.out, args.force, planned=FILES, command="mccb benchmark sim") as out:
-        t0 = time.perf_counter()
-        with tqdm(total=len(args.skills) * len(args.methods), desc="benchmark", unit="method", file=sys.stderr,
-                  leave=False) as bar:
-            rows = benchmark(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
-                             source=args.source, rail_dir=args.rail_dir, workers=workers,
-                             on_done=lambda r: bar.update(1), robot=args.robot, limits=limits)
-        wall = time.perf_counter() - t0
+        # The workers write the cells (cells/<skill>/<method>/) into the staging folder; it is
+        # moved into --out and recorded in the manifest only when everything is written.
         with out.staging() as staging:
+            t0 = time.perf_counter()
+            with tqdm(total=len(args.skills) * len(args.methods), desc="benchmark", unit="method",
+                      file=sys.stderr, leave=False) as bar:
+                rows = benchmark(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
+                                 source=args.source, rail_dir=args.rail_dir, workers=workers,
+                                 on_done=lambda r: bar.update(1), robot=args.robot, limits=limits, out=staging)
+            wall = time.perf_counter() - t0
             write_tables(rows, staging, wall)
+            write_report(rows, staging, wall)
     echo(markdown_table(rows))
     echo(f"wall time {wall:.1f} s; wrote {out.path('benchmark.csv')} and {out.path('benchmark.md')}")
+    echo(f"report: {out.path('report.html')}")
     return 0

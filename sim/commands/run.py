@@ -33,7 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     options.add_out(p, required=False, help="output folder (default runs/SKILL)")
     p.add_argument("--video", choices=("first", "all", "none"), default="first",
                    help="which scenes to film (default: the first)")
-    p.add_argument("--camera", default="front", help="video camera: front, side or top")
+    p.add_argument("--camera", default=None,
+                   help="video camera: front, side or top (default: the skill's, which shows its contacts)")
     add_robot(p)
     add_limits(p)
 
@@ -42,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from mccb.cli import echo
 
     import_simulator()
-    check_camera(args.camera)
+    if args.camera is not None:  # None: the skill's default_camera
+        check_camera(args.camera)
     if args.demos is not None:
         check_input_file(args.demos, "--demos")
     limits = limits_of(args)
@@ -55,4 +57,5 @@ def run(args: argparse.Namespace) -> int:
     echo(summary_table(result.report))
     files = ["report.json", "skill.npz", *result.report["videos"]]
     echo(f"wrote {', '.join(str(Path(result.out) / f) for f in files)}")
+    echo(f"report: {result.html}")
     return 0 if result.success_rate == 1.0 else 1  # a failed verdict in any scene

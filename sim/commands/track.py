@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import sys
 
 import numpy as np
 
@@ -37,7 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write an MP4 of the rollout")
     p.add_argument("--report", default=None, metavar="OUT.json", help="write the JSON report")
     p.add_argument("--force", action="store_true", help="replace an existing --report or --video file")
-    p.add_argument("--camera", default="front", metavar="NAME", help="video camera: front, side or top")
+    p.add_argument("--camera", default=None, metavar="NAME",
+                   help="video camera: front, side or top (default: the skill's, which shows its contacts)")
     p.add_argument("--robot-xml", default=None, metavar="PATH",
                    help="Panda MJCF to use instead of the embedded model (same as --robot PATH)")
     add_robot(p)
@@ -47,6 +49,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=options.positive_int, default=30, help="video frames per second (default 30)")
     p.add_argument("--width", type=options.positive_int, default=640, help="video width in pixels (default 640)")
     p.add_argument("--height", type=options.positive_int, default=480, help="video height in pixels (default 480)")
+
+
+class TickBar:
+    """A tqdm bar over a rollout's control ticks on stderr (as ``mccb run``'s), an ``on_tick`` listener."""
+
+    def __init__(self, skill: str):
+        self.desc, self.bar = f"{skill}: rollout", None
+
+    def __call__(self, k: int, t: float, rollout) -> None:
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=len(rollout.times) - 1, desc=self.desc, unit="tick", file=sys.stderr, leave=False)
+        if k:
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def load_trajectory(path: str) -> np.ndarray:
@@ -74,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from mccb.cli import echo
 
     api, _, _ = import_simulator()
-    if args.robot_xml is None and (args.video is not None or args.camera != "front"):
+    if args.robot_xml is None and args.camera is not None:  # None: the skill's default_camera
         check_camera(args.camera)
     if args.robot_xml is not None and args.robot is not None:
         raise InvalidInputError("give --robot or --robot-xml, not both")
@@ -103,10 +124,11 @@ def run(args: argparse.Namespace) -> int:
 
     with contextlib.ExitStack() as stack:
         video_tmp = stack.enter_context(atomic_path(video)) if video is not None else None
+        progress = stack.enter_context(contextlib.closing(TickBar(args.skill)))
         result = api.track(
             X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=video_tmp,
             report=None, camera=args.camera, robot=args.robot or args.robot_xml, via_tolerance=args.via_tolerance,
-            fps=args.fps, width=args.width, height=args.height, limits=limits,
+            fps=args.fps, width=args.width, height=args.height, limits=limits, on_tick=progress,
         )
         rep = result.report
         if video is not None:

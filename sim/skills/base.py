@@ -123,6 +123,8 @@ class SkillLayout(abc.ABC):
     frame: ClassVar[TaskFrame]
     #: Number of via points a reproduction must hit in this skill's scenes.
     n_via: ClassVar[int]
+    #: Camera (of :data:`sim.scene.CAMERAS`) a video uses when the user names none.
+    default_camera: ClassVar[str] = "front"
     #: Demonstrator: phase (fraction of the motion, in [0, 1]) at which each contact
     #: keypoint (:meth:`keypoints`' via keys) is reached.
     contact_phases: ClassVar[tuple[float, ...]] = ()

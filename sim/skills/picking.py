@@ -66,6 +66,7 @@ class PickingLayout(SkillLayout):
     description: ClassVar[str] = "collect two magnets from their blocks and carry them to a place point"
     frame: ClassVar[TaskFrame] = TaskFrame(0.0, (0.0, 0.0, 0.0), "Panda base frame")
     n_via: ClassVar[int] = 2
+    default_camera: ClassVar[str] = "front"  # the video camera that shows this skill's contacts
     #: The magnets at nodes 31 and 64 of 100 (the paper's picking via nodes); near the
     #: RAIL recordings' 8.5 s.
     contact_phases: ClassVar[tuple[float, ...]] = (31 / 99, 64 / 99)

@@ -57,6 +57,7 @@ class PressingLayout(SkillLayout):
     description: ClassVar[str] = "push two pegs down into their holes, one after the other"
     frame: ClassVar[TaskFrame] = TaskFrame(np.pi / 2, (0.35, 0.10, 0.10), "object frame of the pegged base")
     n_via: ClassVar[int] = 1
+    default_camera: ClassVar[str] = "side"  # the video camera that shows this skill's contacts
     #: The first press at node 45 of 100; near the RAIL recordings' 7.7 s.
     contact_phases: ClassVar[tuple[float, ...]] = (45 / 99,)
     demo_duration: ClassVar[float] = 7.7

@@ -64,6 +64,7 @@ class PushingLayout(SkillLayout):
     description: ClassVar[str] = "slide a box's lid shut"
     frame: ClassVar[TaskFrame] = TaskFrame(-np.pi / 2, (0.60, 0.35, 0.12), "object frame of the box")
     n_via: ClassVar[int] = 1
+    default_camera: ClassVar[str] = "top"  # the video camera that shows this skill's contacts
     #: Down behind the lid at node 64 of 100; near the RAIL recordings' 5.4 s.
     contact_phases: ClassVar[tuple[float, ...]] = (64 / 99,)
     demo_duration: ClassVar[float] = 5.4
