@@ -54,7 +54,7 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
           video: str | Path | None = None, report: str | Path | None = None,
           camera: str = "front", robot_xml: str | Path | None = None, via_tolerance: float = 0.01,
           width: int = 640, height: int = 480, fps: int = 30,
-          tracker_config: TrackerConfig | None = None) -> TrackResult:
+          tracker_config: TrackerConfig | None = None, tracker: Tracker | None = None) -> TrackResult:
     """Track the tool path ``X`` with the Panda in a skill's scene and validate it.
 
     Args:
@@ -75,6 +75,8 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
         via_tolerance: via point hit tolerance (m).
         width, height, fps: video format.
         tracker_config: tracker parameters.
+        tracker: a tracker to reuse (its IK model is kept, :meth:`Tracker.reset`), e.g. one per
+            worker process (:mod:`sim.worker`); the default builds a new one.
 
     Raises:
         InvalidInputError (a ``ValueError``): bad trajectory, via nodes, skill, camera,
@@ -104,7 +106,9 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
 
         scene.camera_id(camera)  # bad camera: fail before simulating
         renderer = VideoRenderer(scene, video, width=width, height=height, fps=fps, camera=camera)
-    tracker = Tracker(scene, tracker_config)
+    if tracker is not None and tracker_config is not None and tracker_config != tracker.config:
+        raise InvalidInputError("tracker_config differs from the given tracker's config; pass one of them")
+    tracker = Tracker(scene, tracker_config) if tracker is None else tracker.reset(scene)
     timed_base = TimedTrajectory(layout.frame.to_base(X), timed_skill.duration)
     monitor = layout.monitor(scene)
     on_tick = None

@@ -10,8 +10,9 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 (goal-conditioned; via points not enforced, but scored).
 
 Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
-mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. One task per
-(skill, method) runs in a process pool; results do not depend on the number
+mean_goal_error_m,mean_tracking_rmse_m``) and ``benchmark.md``. The fits (one task per
+(skill, method)) and then the scenes (one task each) run on a local process pool or
+on Ray (:mod:`mccb.parallel`); results do not depend on either, nor on the number
 of workers.
 """
 
@@ -20,16 +21,18 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
 from mccb.methods import METHODS
-from mccb.parallel import run_ordered
 from mccb.tables import markdown_table as _markdown_table, write_csv
 from mccb.validation import check_positive_int
 from sim.exceptions import InvalidInputError
 from sim.skills import SKILLS
+
+if TYPE_CHECKING:
+    from mccb.parallel import Executor
 
 __all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "write_tables", "markdown_table", "run"]
 
@@ -57,26 +60,28 @@ def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
     return str(rail_path(skill, rail_dir))
 
 
-def _run_task(task: tuple[str, str, str, str | None, int, int]) -> BenchmarkRow:
+def _reproduce_task(task: tuple[str, str, str, str | None, int, int]) -> list:
+    """Fit ``method`` on ``skill``'s demonstrations and reproduce it in the K scenes: the scenes' tasks."""
     skill, method, source, rail_dir, n_scenes, seed = task
-    from sim.api import track
     from mccb.methods import fit_methods
     from sim.pipeline import reproduce_in_scene
     from sim.randomize import random_layouts
     from sim.skill_data import load_demonstrations
+    from sim.worker import SceneTask
 
     data = load_demonstrations(skill, _demos_path(skill, source, rail_dir))
     reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
-    successes, hits, goal_errors, rmses = [], [], [], []
-    for layout in random_layouts(data.layout, n_scenes, seed):
-        X, _ = reproduce_in_scene(reproducer, layout, data.via_nodes)
-        report = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration).report
-        successes.append(report["success"])
-        hits.extend(v["hit"] for v in report["via_points"])
-        goal_errors.append(report["goal_error_m"] or 0.0)
-        rmses.append(report["tracking_rmse_m"])
-    return BenchmarkRow(source, skill, method, n_scenes, float(np.mean(successes)),
-                        float(np.mean(hits)) if hits else None, float(np.mean(goal_errors)), float(np.mean(rmses)))
+    return [SceneTask(X=reproduce_in_scene(reproducer, layout, data.via_nodes)[0], layout=layout,
+                      via_nodes=tuple(data.via_nodes), duration=data.duration)
+            for layout in random_layouts(data.layout, n_scenes, seed)]
+
+
+def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> BenchmarkRow:
+    hits = [v["hit"] for r in reports for v in r["via_points"]]
+    return BenchmarkRow(source, skill, method, len(reports), float(np.mean([r["success"] for r in reports])),
+                        float(np.mean(hits)) if hits else None,
+                        float(np.mean([r["goal_error_m"] or 0.0 for r in reports])),
+                        float(np.mean([r["tracking_rmse_m"] for r in reports])))
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
@@ -99,14 +104,45 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
 
 
 def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = METHODS, n_scenes: int = 10,
-              seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int = 2,
-              on_done: Callable[[BenchmarkRow], None] | None = None) -> list[BenchmarkRow]:
-    """Run the benchmark; rows ordered by skill, then method, as given."""
-    validate(skills, methods, n_scenes, source, rail_dir, workers)
-    tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s in skills for m in methods]
-    # The shared pool (mccb.parallel): results in task order, BLAS pinned to one thread per task.
-    return run_ordered(_run_task, tasks, int(workers),
-                       on_done=None if on_done is None else (lambda _i, row: on_done(row)))
+              seed: int = 0, source: str = "embedded", rail_dir: str | None = None, workers: int | None = None,
+              on_done: Callable[[BenchmarkRow], None] | None = None, executor: "str | Executor" = "local",
+              address: str | None = None) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given.
+
+    Two rounds on the executor (a local pool of ``workers`` processes, default every
+    core, or ``executor="ray"`` at ``address``; see :mod:`mccb.parallel`): one task per
+    (skill, method) fits the method and reproduces it in the K scenes, then one task
+    per scene tracks it (:func:`sim.worker.track_scene`). Every task is pure and pinned
+    to one BLAS thread, so the rows do not depend on the executor or the worker count.
+    """
+    from mccb.parallel import check_executor
+    from sim.worker import make_sim_executor, run_scenes
+
+    validate(skills, methods, n_scenes, source, rail_dir, 1 if workers is None else workers)
+    if isinstance(executor, str):
+        check_executor(executor, workers, address)
+    pairs = [(s, m) for s in skills for m in methods]
+    fit_tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s, m in pairs]
+    own = isinstance(executor, str)
+    pool = make_sim_executor(executor, workers, address) if own else executor
+    try:
+        scene_tasks = pool.map(_reproduce_task, fit_tasks)
+        flat = [t for tasks in scene_tasks for t in tasks]
+        left = [int(n_scenes)] * len(pairs)
+        reports: list[list[dict | None]] = [[None] * int(n_scenes) for _ in pairs]
+
+        def done(i: int, outcome) -> None:
+            p, k = divmod(i, int(n_scenes))
+            reports[p][k] = outcome.report
+            left[p] -= 1
+            if left[p] == 0 and on_done is not None:
+                on_done(_row(source, *pairs[p], reports[p]))
+
+        run_scenes(pool, flat, on_done=done)
+    finally:
+        if own:
+            pool.close()
+    return [_row(source, s, m, r) for (s, m), r in zip(pairs, reports)]
 
 
 def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:

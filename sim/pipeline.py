@@ -29,7 +29,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
@@ -39,6 +39,9 @@ from sim.exceptions import InvalidInputError
 from sim.randomize import PROP_RANGE, START_RANGE, random_layouts
 from sim.skill_data import N_NODES, DemonstrationSet, load_demonstrations
 from sim.skills import SkillLayout
+
+if TYPE_CHECKING:
+    from mccb.parallel import Executor
 
 __all__ = ["learn_skill", "reproduce_in_scene", "run_skill", "RunResult", "TABLE_CLEARANCE", "prepare_output"]
 
@@ -106,7 +109,9 @@ def prepare_output(out: Path, force: bool, markers: Sequence[str]) -> Path:
 def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10, seed: int = 0,
               out: str | Path | None = None, video: str = "first", force: bool = False,
               camera: str = "front", prop_range: float = PROP_RANGE, start_range: float = START_RANGE,
-              progress: Callable[[str], None] | None = None, bar: Callable[[int], Any] | None = None) -> RunResult:
+              progress: Callable[[str], None] | None = None, bar: Callable[[int], Any] | None = None,
+              workers: int | None = None, executor: "str | Executor" = "local",
+              address: str | None = None) -> RunResult:
     """Learn ``skill`` from demonstrations and validate it in ``n_scenes`` new scenes.
 
     Args:
@@ -121,10 +126,19 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         prop_range, start_range: Largest prop and start offsets of new scenes (m).
         progress: Called with status lines.
         bar: ``bar(total)`` returns a progress bar with ``update()``/``close()``.
+        workers: processes that track the scenes (default every core; 1: this process).
+        executor: ``"local"`` (a process pool), ``"ray"``, or an :class:`mccb.parallel.Executor`
+            (left open). The report does not depend on it nor on ``workers``.
+        address: the Ray cluster for ``executor="ray"`` (default: a local Ray instance).
     """
     if video not in ("first", "all", "none"):
         raise InvalidInputError(f"video must be 'first', 'all' or 'none', got {video!r}")
     check_positive_int(n_scenes, "the number of scenes", error=InvalidInputError)
+    from mccb.parallel import check_executor, single_threaded
+    from sim.worker import SceneTask, make_sim_executor, run_scenes
+
+    if isinstance(executor, str):
+        check_executor(executor, workers, address)
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     data = load_demonstrations(skill, demos)  # validates the skill and the file first
@@ -134,31 +148,37 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
         old.unlink()
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
-    model = learn_skill(data)
+    with single_threaded():  # one BLAS thread, as in the workers: the same numbers on any machine load
+        model = learn_skill(data)
     model.save(out / "skill.npz")
     t_learned = time.perf_counter()
     layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
 
-    from sim.api import track
-
-    scenes, t_reproduce, t_sim = [], 0.0, 0.0
+    # -- scenes: reproduced here, tracked on the executor (see sim.worker) ---------------
+    with single_threaded():
+        reproductions = [reproduce_in_scene(model, layout, data.via_nodes) for layout in layouts]
+    t_reproduced = time.perf_counter()
+    names = [f"scene_{k:02d}.mp4" if video == "all" or (video == "first" and k == 0) else None
+             for k in range(n_scenes)]
+    tasks = [SceneTask(X=X, layout=layout, via_nodes=tuple(data.via_nodes), duration=data.duration, video=name,
+                       video_path=None if name is None else str(out / name), camera=camera)
+             for (X, _), layout, name in zip(reproductions, layouts, names)]
     pbar = bar(n_scenes) if bar is not None else None
-    for k, layout in enumerate(layouts):
-        t0 = time.perf_counter()
-        X, bounded = reproduce_in_scene(model, layout, data.via_nodes)
-        t1 = time.perf_counter()
-        film = video == "all" or (video == "first" and k == 0)
-        path = out / f"scene_{k:02d}.mp4" if film else None
-        result = track(X, layout=layout, via_nodes=data.via_nodes, duration=data.duration, video=path,
-                       camera=camera)
-        t_reproduce += t1 - t0
-        t_sim += time.perf_counter() - t1
-        scenes.append({"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
-                       "report": result.report})
+    own = isinstance(executor, str)
+    pool = make_sim_executor(executor, workers, address) if own else executor
+    try:
+        outcomes = run_scenes(pool, tasks, on_done=None if pbar is None else (lambda _k, _o: pbar.update(1)))
+    finally:
+        if own:
+            pool.close()
         if pbar is not None:
-            pbar.update(1)
-    if pbar is not None:
-        pbar.close()
+            pbar.close()
+    for name, outcome in zip(names, outcomes):
+        if name is not None and outcome.video_bytes is not None:
+            (out / name).write_bytes(outcome.video_bytes)
+    t_reproduce, t_sim = t_reproduced - t_learned, time.perf_counter() - t_reproduced
+    scenes = [{"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
+               "report": outcome.report} for k, ((X, bounded), outcome) in enumerate(zip(reproductions, outcomes))]
     vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
     report = {
         "schema": RUN_SCHEMA,

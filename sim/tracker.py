@@ -193,6 +193,26 @@ class Tracker:
         self._home_q = self.ik_scene.data.qpos.copy()
         self._home_q[self._ik_qadr] = spec.home
 
+    # -- reuse (one tracker per worker process, see sim.worker) --------------------------
+    def reset(self, scene: Scene) -> "Tracker":
+        """Track in ``scene`` from now on, keeping the IK model; return ``self``.
+
+        The IK model is the robot and the table only (no props), so one serves every
+        scene built from the same robot file with the same timestep: reusing it skips
+        parsing and compiling the robot again. Every rollout starts the IK from the home
+        pose (:meth:`solve_start`), so a reused tracker gives the same numbers as a new one.
+
+        Raises:
+            ValueError: ``scene`` has another robot file or timestep than the IK model.
+        """
+        if (str(scene.robot.source) != str(self.ik_scene.robot.source)
+                or scene.model.opt.timestep != self.ik_scene.model.opt.timestep):
+            raise ValueError(f"this tracker's IK model is {self.ik_scene.robot.source} at timestep "
+                             f"{self.ik_scene.model.opt.timestep}; the scene has {scene.robot.source} at "
+                             f"{scene.model.opt.timestep}: build a new Tracker for it")
+        self.scene = scene
+        return self
+
     # -- kinematics ---------------------------------------------------------------------
     def _set_target(self, p: np.ndarray) -> None:
         self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(TOOL_DOWN), p))

@@ -1,0 +1,124 @@
+"""What a worker process runs: scenes tracked by one tracker per process, on any executor.
+
+``mccb run`` and ``mccb benchmark sim`` turn each scene into a :class:`SceneTask`
+(the reproduction, the layout, the via nodes; plain picklable data) and map
+:func:`track_scene` over them with an :class:`mccb.parallel.Executor` (a local
+process pool or Ray). :func:`track_scene` is pure: the same task gives the same
+:class:`SceneOutcome` in any process, so results do not depend on the executor
+or the worker count.
+
+Per process, the :class:`~sim.tracker.Tracker` -- the robot's kinematic IK model
+(robot + table, parsed and compiled from the robot MJCF) with its mink tasks and
+limits -- is built once per robot file and :meth:`~sim.tracker.Tracker.reset` onto
+each scene. The physics scene itself is compiled per task, since the props are
+part of the layout's MJCF.
+
+A filmed scene renders into a temporary file in the worker and returns the MP4's
+bytes, which the caller writes (so a Ray worker on another machine can film too).
+:func:`run_scenes` submits filmed scenes first, so that on two or more workers the
+slow rendering runs beside the other rollouts instead of after them.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from mccb.parallel import Executor
+
+__all__ = ["SceneTask", "SceneOutcome", "track_scene", "run_scenes", "process_tracker", "make_sim_executor"]
+
+#: Per-process trackers, by robot file (``None``: the embedded Panda).
+_TRACKERS: dict[str | None, Any] = {}
+
+
+@dataclass(frozen=True)
+class SceneTask:
+    """One scene to track: the reproduction ``X`` (T, 3), skill frame, in ``layout``'s scene.
+
+    ``video`` is the MP4 file name to film the rollout into (written by the caller
+    from :attr:`SceneOutcome.video_bytes`); ``video_path`` the path the report names.
+    """
+
+    X: np.ndarray
+    layout: Any
+    via_nodes: tuple[int, ...]
+    duration: float
+    video: str | None = None
+    video_path: str | None = None
+    camera: str = "front"
+    robot_xml: str | None = None
+
+
+@dataclass(frozen=True)
+class SceneOutcome:
+    """The sim report (``mccb.sim.report/1``) of a scene, its video bytes if filmed, and the task's time."""
+
+    report: dict[str, Any]
+    video_bytes: bytes | None
+    seconds: float
+
+
+def make_sim_executor(name: str = "local", workers: int | None = None, address: str | None = None) -> Executor:
+    """:func:`mccb.parallel.make_executor` for sim tasks.
+
+    A local pool forks its workers from this process -- fast, the imports are already
+    done -- unless this process may hold an OpenGL context (it has rendered a video):
+    a forked copy of an EGL/llvmpipe context hangs at its first frame, so the workers
+    are then forked from a clean server process that imports the sim itself.
+    """
+    from mccb.parallel import make_executor
+
+    render = sys.modules.get("sim.render")
+    rendered = render is not None and getattr(render, "_BACKEND", None) is not None
+    return make_executor(name, workers, address, start_method="forkserver" if rendered else None,
+                         preload=("sim.api", "sim.worker") if rendered else ())
+
+
+def process_tracker(robot_xml: str | None = None):
+    """This process's tracker for ``robot_xml`` (built at the first call, then reused)."""
+    tracker = _TRACKERS.get(robot_xml)
+    if tracker is None:
+        from sim.scene import Scene
+        from sim.tracker import Tracker
+
+        tracker = _TRACKERS[robot_xml] = Tracker(Scene(None, robot_xml=robot_xml))
+    return tracker
+
+
+def track_scene(task: SceneTask) -> SceneOutcome:
+    """Track one scene with this process's tracker; see the module doc."""
+    from sim.api import track
+
+    t0 = time.perf_counter()
+    tracker = process_tracker(task.robot_xml)
+    if task.video is None:
+        result = track(task.X, layout=task.layout, via_nodes=list(task.via_nodes), duration=task.duration,
+                       camera=task.camera, robot_xml=task.robot_xml, tracker=tracker)
+        return SceneOutcome(result.report, None, time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory(prefix="mccb-video-") as tmp:
+        path = Path(tmp) / task.video
+        result = track(task.X, layout=task.layout, via_nodes=list(task.via_nodes), duration=task.duration,
+                       video=path, camera=task.camera, robot_xml=task.robot_xml, tracker=tracker)
+        data = path.read_bytes() if path.is_file() else None
+    report = dict(result.report)
+    report["video"] = task.video_path if task.video_path is not None else task.video
+    return SceneOutcome(report, data, time.perf_counter() - t0)
+
+
+def run_scenes(executor: Executor, tasks: Sequence[SceneTask],
+               on_done: Callable[[int, SceneOutcome], None] | None = None) -> list[SceneOutcome]:
+    """:func:`track_scene` over ``tasks`` on ``executor``, filmed scenes submitted first; results in task order."""
+    order = sorted(range(len(tasks)), key=lambda i: (tasks[i].video is None, i))
+    done = None if on_done is None else (lambda j, outcome: on_done(order[j], outcome))
+    results = executor.map(track_scene, [tasks[i] for i in order], done)
+    out: list[SceneOutcome | None] = [None] * len(tasks)
+    for j, i in enumerate(order):
+        out[i] = results[j]
+    return out  # type: ignore[return-value]
