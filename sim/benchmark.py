@@ -85,7 +85,7 @@ def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> Bench
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
-             rail_dir: str | None, workers: int) -> None:
+             rail_dir: str | None, workers: int | None) -> None:
     """Raise :class:`InvalidInputError` for a bad benchmark request, before anything runs."""
     if not skills or not methods:
         raise InvalidInputError("give at least one skill and one method")
@@ -98,7 +98,8 @@ def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, sourc
     if source not in ("embedded", "rail"):
         raise InvalidInputError(f"source must be 'embedded' or 'rail', got {source!r}")
     check_positive_int(n_scenes, "the number of scenes", error=InvalidInputError)
-    check_positive_int(workers, "workers", error=InvalidInputError)
+    if workers is not None:
+        check_positive_int(workers, "workers", error=InvalidInputError)
     for s in skills:  # fail fast on a missing RAIL folder, before any process starts
         _demos_path(s, source, rail_dir)
 
@@ -118,7 +119,7 @@ def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = ME
     from mccb.parallel import check_executor
     from sim.worker import make_sim_executor, run_scenes
 
-    validate(skills, methods, n_scenes, source, rail_dir, 1 if workers is None else workers)
+    validate(skills, methods, n_scenes, source, rail_dir, workers)
     if isinstance(executor, str):
         check_executor(executor, workers, address)
     pairs = [(s, m) for s in skills for m in methods]

@@ -63,6 +63,20 @@ def _positive_float(text: str) -> float:
     return value
 
 
+# -- executor options (mccb run, mccb benchmark sim) -- begin ---------------------------
+def _add_executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="processes of the local pool (default: every core; 1 runs in this process); "
+                             "with --executor ray and no --address, the CPUs of the local Ray instance")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="where the scenes run: a local process pool (default) or Ray "
+                             '(pip install "mccb[ray]"); the results are the same')
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="the Ray cluster to run on, e.g. auto or HOST:6379 (after `ray start --head` "
+                             "there); default: start a local Ray instance")
+# -- executor options -- end ----------------------------------------------------------
+
+
 def build_sim_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mccb sim", description="Track trajectories with a Panda in MuJoCo.")
     sub = parser.add_subparsers(dest="subcommand", metavar="SUBCOMMAND", parser_class=_Parser)
@@ -149,6 +163,7 @@ def build_run_parser() -> argparse.ArgumentParser:
                         help="which scenes to film (default: the first)")
     parser.add_argument("--camera", default="front", help="video camera: front, side or top")
     parser.add_argument("--force", action="store_true", help="replace an earlier run in --out")
+    _add_executor_options(parser)  # --workers, --executor, --address (pool / Ray; see mccb.parallel)
     parser.set_defaults(handler=run_job)
     return parser
 
@@ -162,7 +177,8 @@ def run_job(args: argparse.Namespace) -> int:
 
     result = run_skill(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
                        video=args.video, force=args.force, camera=args.camera,
-                       progress=lambda m: print(m, file=sys.stderr), bar=_bar(f"{args.skill}: scenes"))
+                       progress=lambda m: print(m, file=sys.stderr), bar=_bar(f"{args.skill}: scenes"),
+                       workers=args.workers, executor=args.executor, address=args.address)
     print(summary_table(result.report))
     files = ["report.json", "skill.npz", *result.report["videos"]]
     print(f"wrote {', '.join(str(result.out / f) for f in files)}")
@@ -188,7 +204,7 @@ def build_benchmark_parser() -> argparse.ArgumentParser:
                    help="demonstrations: the embedded ones, or the RAIL recordings (see --rail-dir)")
     b.add_argument("--rail-dir", default=None, help="folder of subject_5_<skill>.mat (default ../shared/data/rail "
                                                      "or $MCCB_RAIL_DIR)")
-    b.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    _add_executor_options(b)  # --workers, --executor, --address (pool / Ray; see mccb.parallel)
     b.add_argument("--out", required=True, metavar="DIR", help="output folder")
     b.add_argument("--force", action="store_true", help="replace an earlier benchmark in --out")
     b.set_defaults(handler=run_benchmark)
@@ -210,7 +226,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
               leave=False) as bar:
         rows, wall = run(out, skills=skills, methods=methods, n_scenes=args.scenes, seed=args.seed,
                          source=args.source, rail_dir=args.rail_dir, workers=args.workers,
-                         on_done=lambda r: bar.update(1))
+                         executor=args.executor, address=args.address, on_done=lambda r: bar.update(1))
     print(markdown_table(rows))
     print(f"wall time {wall:.1f} s; wrote {out / 'benchmark.csv'} and {out / 'benchmark.md'}")
     return 0
