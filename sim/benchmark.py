@@ -85,8 +85,12 @@ def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> Bench
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
-             rail_dir: str | None, workers: int | None) -> None:
+             rail_dir: str | None, workers: int | None, executor: str = "local", address: str | None = None) -> None:
     """Raise :class:`InvalidInputError` for a bad benchmark request, before anything runs."""
+    from mccb.parallel import check_executor
+
+    if isinstance(executor, str):
+        check_executor(executor, workers, address)
     if not skills or not methods:
         raise InvalidInputError("give at least one skill and one method")
     for s in skills:
@@ -116,12 +120,9 @@ def benchmark(skills: Sequence[str] = tuple(SKILLS), methods: Sequence[str] = ME
     per scene tracks it (:func:`sim.worker.track_scene`). Every task is pure and pinned
     to one BLAS thread, so the rows do not depend on the executor or the worker count.
     """
-    from mccb.parallel import check_executor
     from sim.worker import make_sim_executor, run_scenes
 
-    validate(skills, methods, n_scenes, source, rail_dir, workers)
-    if isinstance(executor, str):
-        check_executor(executor, workers, address)
+    validate(skills, methods, n_scenes, source, rail_dir, workers, executor, address)
     pairs = [(s, m) for s in skills for m in methods]
     fit_tasks = [(s, m, source, rail_dir, int(n_scenes), seed) for s, m in pairs]
     own = isinstance(executor, str)

@@ -220,7 +220,7 @@ def run_benchmark(args: argparse.Namespace) -> int:
 
     skills = [s for s in args.skills.split(",") if s]
     methods = [m for m in args.methods.split(",") if m]
-    validate(skills, methods, args.scenes, args.source, args.rail_dir, args.workers)
+    validate(skills, methods, args.scenes, args.source, args.rail_dir, args.workers, args.executor, args.address)
     out = prepare_output(Path(args.out), args.force, ["benchmark.csv", "benchmark.md"])
     with tqdm(total=len(skills) * len(methods), desc="benchmark", unit="method", file=sys.stderr,
               leave=False) as bar:

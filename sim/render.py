@@ -40,6 +40,7 @@ VIA_MIN_RADIUS = 0.012
 LINE_WIDTH_PX = 2.0
 #: At most this many segments of the achieved path are drawn.
 MAX_PATH_SEGMENTS = 600
+_EYE3 = np.eye(3).reshape(-1)
 
 
 def _use_backend(name: str) -> None:
@@ -195,30 +196,74 @@ class VideoRenderer:
         scn.ngeom += 1
         return g
 
-    def _add_polyline(self, points: np.ndarray, rgba: np.ndarray, width: float = LINE_WIDTH_PX) -> None:
+    # -- overlay polylines, drawn incrementally (begin) ---------------------------------
+    # mjv_updateScene refills the scene's first ``ngeom`` geoms every frame and leaves the
+    # slots above untouched. The overlay lives in those slots: the planned path and the via
+    # spheres first (written once), then the achieved path, which only appends its newest
+    # segment each frame -- O(1) work a frame instead of redrawing the whole path
+    # (quadratic in the video's length). Whenever the model's geom count differs from the
+    # frame before, everything is written again. Depth testing decides which line shows
+    # where the two paths cross; the achieved path is drawn wider, so it covers the plan
+    # where the tool followed it and the plan shows ahead of the tool and where it strays.
+    # Past MAX_PATH_SEGMENTS the achieved path keeps every other vertex (rewritten once)
+    # and then every second new one, plus a last segment to the tool's current position.
+    def _add_segment(self, a, b, rgba: np.ndarray, width: float) -> bool:
         scn = self.renderer.scene
+        if scn.ngeom >= scn.maxgeom:
+            return False
+        g = scn.geoms[scn.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), _EYE3, rgba)
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, a, b)
+        scn.ngeom += 1
+        return True
+
+    def _add_polyline(self, points: np.ndarray, rgba: np.ndarray, width: float = LINE_WIDTH_PX) -> int:
+        """Append ``points``' segments to the scene; return how many fitted."""
+        n = 0
         for a, b in zip(points[:-1], points[1:]):
-            if scn.ngeom >= scn.maxgeom:
-                return
-            g = scn.geoms[scn.ngeom]
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).reshape(-1), rgba)
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, a, b)
-            scn.ngeom += 1
+            if not self._add_segment(a, b, rgba, width):
+                break
+            n += 1
+        return n
+
+    def _kept_vertices(self) -> list[np.ndarray]:
+        """The achieved path's drawn vertices: every ``stride``-th frame position, halved past the cap."""
+        kept = self._path_kept
+        while self._path_seen < len(self._achieved):
+            if self._path_seen % self._path_stride == 0:
+                kept.append(self._achieved[self._path_seen])
+            self._path_seen += 1
+            if len(kept) > MAX_PATH_SEGMENTS + 1:
+                kept[:] = kept[::2]
+                self._path_stride *= 2
+                self._path_drawn = 0  # the slots hold the old vertices: rewrite them
+        return kept
 
     def _draw_overlays(self) -> None:
-        # The achieved path goes first and wider: where it covers the plan the plan's
-        # fragments fail the depth test, so the plan shows ahead of the tool and wherever
-        # the tool strays from it.
-        if len(self._achieved) > 1:
-            pts = np.asarray(self._achieved)
-            if len(pts) > MAX_PATH_SEGMENTS:
-                pts = pts[np.linspace(0, len(pts) - 1, MAX_PATH_SEGMENTS + 1).astype(int)]
-            self._add_polyline(pts, ACHIEVED_RGBA, 2 * LINE_WIDTH_PX)
-        if len(self._planned) > 1:
-            self._add_polyline(self._planned, PLANNED_RGBA)
-        for p, hit in zip(self._via, self._via_hit):
-            self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [max(self._tolerance, VIA_MIN_RADIUS), 0, 0], p,
-                           VIA_HIT_RGBA if hit else VIA_MISS_RGBA)
+        scn = self.renderer.scene
+        base = scn.ngeom
+        source = (id(self._planned), id(self._via), self._tolerance)  # set_paths gives new arrays
+        if base != getattr(self, "_overlay_base", None) or source != getattr(self, "_overlay_source", None):
+            self._overlay_base, self._overlay_source, self._path_drawn = base, source, 0
+            if len(self._planned) > 1:
+                self._add_polyline(self._planned, PLANNED_RGBA)
+            self._overlay_via = []
+            for p in self._via:
+                g = self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [max(self._tolerance, VIA_MIN_RADIUS), 0, 0], p,
+                                   VIA_MISS_RGBA)
+                if g is not None:
+                    self._overlay_via.append(g)
+            self._overlay_static = scn.ngeom - base
+        for g, hit in zip(self._overlay_via, self._via_hit):
+            g.rgba[:] = VIA_HIT_RGBA if hit else VIA_MISS_RGBA
+        if not hasattr(self, "_path_kept"):
+            self._path_kept, self._path_seen, self._path_stride = [], 0, 1
+        kept = self._kept_vertices()
+        scn.ngeom = self._overlay_base + self._overlay_static + self._path_drawn
+        self._path_drawn += self._add_polyline(kept[self._path_drawn:], ACHIEVED_RGBA, 2 * LINE_WIDTH_PX)
+        if len(self._achieved) > 1 and kept and self._achieved[-1] is not kept[-1]:
+            self._add_segment(kept[-1], self._achieved[-1], ACHIEVED_RGBA, 2 * LINE_WIDTH_PX)  # up to the tool
+    # -- overlay polylines, drawn incrementally (end) -----------------------------------
 
     # -- frames -------------------------------------------------------------------------
     def capture(self) -> np.ndarray:
