@@ -1,0 +1,53 @@
+"""The Ray executor on a local Ray instance of 2 CPUs: the same results as the local pool, byte for byte."""
+
+from __future__ import annotations
+
+import json
+from functools import partial
+
+import pytest
+import ray  # in the test extra: pip install -e ".[test]"
+
+from mccb.exceptions import InvalidInputError
+from mccb.parallel import RayExecutor
+from mccb.validation import check_positive_int
+from sim.benchmark import benchmark
+from sim.pipeline import run_skill
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def ray_executor():
+    if ray.is_initialized():
+        ray.shutdown()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    executor = RayExecutor()  # joins the instance started above
+    yield executor
+    ray.shutdown()
+
+
+def test_ray_runs_tasks_in_order_and_raises_the_tasks_own_error(ray_executor):
+    seen = []
+    assert ray_executor.map(abs, [-3, 1, -2], on_done=lambda i, r: seen.append(i)) == [3, 1, 2]
+    assert sorted(seen) == [0, 1, 2]
+    assert ray_executor.workers == 2
+    # Tasks must be importable on the cluster (mccb's own functions are): a partial of one.
+    with pytest.raises(InvalidInputError, match="scenes must be at least 1, got 0"):
+        ray_executor.map(partial(check_positive_int, name="scenes"), [3, 1, 0, 2])
+
+
+def test_mccb_run_on_ray_writes_the_same_report_and_video_as_the_local_pool(tmp_path, ray_executor):
+    texts = {}
+    for name, executor, workers in (("local", "local", 1), ("ray", ray_executor, None)):
+        out = tmp_path / name
+        run_skill("picking", n_scenes=3, seed=2, out=out, video="first", workers=workers, executor=executor)
+        texts[name] = (out / "report.json").read_text().split('"timings_s"')[0].replace(str(out), "OUT")
+    assert texts["local"] == texts["ray"]
+    assert json.loads((tmp_path / "ray" / "report.json").read_text())["videos"] == ["scene_00.mp4"]
+    assert (tmp_path / "local" / "scene_00.mp4").read_bytes() == (tmp_path / "ray" / "scene_00.mp4").read_bytes()
+
+
+def test_benchmark_on_ray_gives_the_local_pools_rows(ray_executor):
+    kwargs = dict(skills=["pressing"], methods=["mccb", "dmp"], n_scenes=2, seed=3)
+    assert benchmark(executor=ray_executor, **kwargs) == benchmark(workers=2, **kwargs)
