@@ -28,6 +28,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run a command with numerical libraries (BLAS, OpenMP) at one thread, as in every worker
+    process (:mod:`mccb.parallel`): the same numbers, and no oversubscription, on a busy machine."""
+    from mccb.parallel import single_threaded
+
+    with single_threaded():
+        return _dispatch(argv)
+
+
+def _dispatch(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if not argv or argv[0] in ("-h", "--help"):

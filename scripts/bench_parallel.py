@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tarfile
@@ -74,14 +75,26 @@ def load() -> str:
 
 
 def run_child(code: str) -> dict:
+    """Run ``code`` in a new interpreter; its JSON line, the load average, and the CPU seconds it
+    and its pool processes used (whole process, imports included; Ray's workers are not children)."""
     before = load()
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         sys.exit(f"child failed:\n{proc.stderr[-3000:]}")
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     out["load"] = f"{before} -> {load()[5:]}"
+    out["cpu"] = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     return out
+
+
+def _autogroup() -> bool:
+    try:
+        return Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return False
 
 
 def report_of(folder: Path) -> dict:
@@ -114,17 +127,24 @@ def main() -> None:
         variants = {"old serial": (str(old), ""), "pool, 1 worker": (str(ROOT), ", workers=1"),
                     "pool, 2 workers": (str(ROOT), ", workers=2")}
         walls: dict[str, list[float]] = {k: [] for k in variants}
+        cpus: dict[str, list[float]] = {k: [] for k in variants}
         print(f"\n1. mccb run picking --scenes {args.scenes} --video none (wall s, learn included, imports not)")
         for r in range(args.repeats):
             for name, (path, extra) in variants.items():  # interleaved, so drift in load hits all alike
                 out = tmp / name.replace(" ", "_").replace(",", "")
                 res = run_child(RUN.format(path=path, scenes=args.scenes, out=str(out), extra=extra))
                 walls[name].append(res["wall"])
-                print(f"   round {r + 1}  {name:<16} {res['wall']:7.1f} s   ({res['load']})")
+                cpus[name].append(res["cpu"])
+                print(f"   round {r + 1}  {name:<16} {res['wall']:7.1f} s   CPU {res['cpu']:6.1f} s   ({res['load']})")
         med = {k: sorted(v)[len(v) // 2] for k, v in walls.items()}
         ref = med["old serial"]
+        cpu = {k: sorted(v)[len(v) // 2] for k, v in cpus.items()}
         for name in variants:
-            print(f"   {name:<16} median {med[name]:7.1f} s   speed-up vs old serial {ref / med[name]:.2f}x")
+            print(f"   {name:<16} median {med[name]:7.1f} s   speed-up vs old serial {ref / med[name]:.2f}x   "
+                  f"CPU {cpu[name]:6.1f} s ({cpu['old serial'] / cpu[name]:.2f}x less work), "
+                  f"{cpu[name] / med[name]:.2f} cores busy")
+        print("   (with sched_autogroup on, a busy machine gives this session a fixed CPU share, however many "
+              "processes it runs: compare 'cores busy')" if _autogroup() else "")
         reps = {k: report_of(tmp / k.replace(" ", "_").replace(",", "")) for k in variants}
         print(f"   reports identical (minus timings): 1 vs 2 workers {reps['pool, 1 worker'] == reps['pool, 2 workers']}, "
               f"old vs pool {reps['old serial'] == reps['pool, 2 workers']}")

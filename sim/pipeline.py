@@ -5,7 +5,10 @@
 constraints (start, goal, via points from the props) and solves it, adding
 the table as an inequality constraint only where the equality-constrained
 reproduction would dip below it; :func:`run_skill` does the whole job and
-writes ``report.json``, ``skill.npz`` and a video.
+writes ``report.json``, ``skill.npz`` and a video. The scenes are reproduced in
+this process and tracked on an executor (a process pool on every core, or Ray;
+:mod:`sim.worker`, :mod:`mccb.parallel`): ``report.json`` is the same, byte for
+byte apart from ``timings_s``, for any executor and worker count.
 
 ``report.json`` (schema ``mccb.sim.run/1``):
 
@@ -19,7 +22,8 @@ key                 meaning
 ``via_hit_rate``    fraction of via points hit over all scenes
 ``scenes``          per scene: ``seed``, ``layout``, ``table_bound_used``, and the
                     sim report (``mccb.sim.report/1``, see :mod:`sim.report`)
-``timings_s``       ``demonstrate``/``load``, ``learn``, ``reproduce``, ``simulate``, ``total``
+``timings_s``       ``demonstrate``/``load``, ``learn``, ``reproduce``, ``simulate`` (wall time of
+                    the tracking on the executor), ``total``
 ==================  =============================================================
 """
 
