@@ -118,6 +118,7 @@ def track_scene(task: SceneTask) -> SceneOutcome:
 def run_scenes(executor: Executor, tasks: Sequence[SceneTask],
                on_done: Callable[[int, SceneOutcome], None] | None = None) -> list[SceneOutcome]:
     """:func:`track_scene` over ``tasks`` on ``executor``, filmed scenes submitted first; results in task order."""
+    executor = _able_to_import(executor, tasks)
     order = sorted(range(len(tasks)), key=lambda i: (tasks[i].video is None, i))
     done = None if on_done is None else (lambda j, outcome: on_done(order[j], outcome))
     results = executor.map(track_scene, [tasks[i] for i in order], done)
@@ -125,3 +126,35 @@ def run_scenes(executor: Executor, tasks: Sequence[SceneTask],
     for j, i in enumerate(order):
         out[i] = results[j]
     return out  # type: ignore[return-value]
+
+
+def _importable(module: str) -> bool:
+    if module == "__main__":
+        return False
+    top = module.partition(".")[0]  # can a fresh interpreter find it? (find_spec would look in sys.modules)
+    for finder in sys.meta_path:
+        try:
+            if getattr(finder, "find_spec", None) and finder.find_spec(top, None) is not None:
+                return True
+        except (ImportError, ValueError, TypeError):
+            continue
+    return False
+
+
+def _able_to_import(executor: Executor, tasks: Sequence[SceneTask]) -> Executor:
+    """``executor``, or this process when its workers start from a fresh interpreter (Ray, a
+    forkserver) and could not import a layout's class: a skill registered from a module that
+    is not on the path (a forked worker inherits it). Ray raises instead."""
+    fresh = executor.name == "ray" or getattr(executor, "start_method", None) in ("forkserver", "spawn")
+    missing = sorted({type(t.layout).__module__ for t in tasks} if fresh else set())
+    missing = [m for m in missing if not _importable(m)]
+    if not missing:
+        return executor
+    if executor.name == "ray":
+        from sim.exceptions import InvalidInputError
+
+        raise InvalidInputError(f"Ray workers cannot import the skill layout module(s) {', '.join(missing)}: "
+                                "install the skill in a module on the workers' path")
+    from mccb.parallel import LocalExecutor
+
+    return LocalExecutor(1)
