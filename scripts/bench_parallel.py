@@ -23,6 +23,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tarfile
@@ -136,9 +137,9 @@ def main() -> None:
                 walls[name].append(res["wall"])
                 cpus[name].append(res["cpu"])
                 print(f"   round {r + 1}  {name:<16} {res['wall']:7.1f} s   CPU {res['cpu']:6.1f} s   ({res['load']})")
-        med = {k: sorted(v)[len(v) // 2] for k, v in walls.items()}
+        med = {k: statistics.median(v) for k, v in walls.items()}
         ref = med["old serial"]
-        cpu = {k: sorted(v)[len(v) // 2] for k, v in cpus.items()}
+        cpu = {k: statistics.median(v) for k, v in cpus.items()}
         for name in variants:
             print(f"   {name:<16} median {med[name]:7.1f} s   speed-up vs old serial {ref / med[name]:.2f}x   "
                   f"CPU {cpu[name]:6.1f} s ({cpu['old serial'] / cpu[name]:.2f}x less work), "
