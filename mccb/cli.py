@@ -172,7 +172,19 @@ def _help_of(cmd: Command) -> str | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``mccb`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    """Run ``mccb`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    Every command runs with numerical libraries (BLAS, OpenMP) at one thread, as in every
+    worker process (:mod:`mccb.parallel`): the same numbers, and no oversubscription, on a
+    busy machine.
+    """
+    from mccb.parallel import single_threaded
+
+    with single_threaded():
+        return _dispatch(argv)
+
+
+def _dispatch(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     table = commands()
     selected = _selected(argv, table)

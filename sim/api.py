@@ -61,7 +61,8 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
           tracker_config: TrackerConfig | None = None, robot: "str | Path | RobotAdapter | None" = None,
           limits: Limits | None = None,
           caption: dict[str, Any] | None = None, trace: bool = False,
-          on_tick: Callable[[int, float, Rollout], None] | None = None) -> TrackResult:
+          on_tick: Callable[[int, float, Rollout], None] | None = None,
+          tracker: Tracker | None = None) -> TrackResult:
     """Track the tool path ``X`` with the Panda in a skill's scene and validate it.
 
     Args:
@@ -93,6 +94,8 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
             ``{"scene": k (0-based), "n_scenes": K, "method": name}`` (any may be left out).
         trace: record per-tick paths and contact forces (``result.trace``, see :mod:`sim.traces`).
         on_tick: also called as ``on_tick(k, t, rollout)`` after every control tick (e.g. progress).
+        tracker: a tracker to reuse (its IK model is kept, :meth:`Tracker.reset`), e.g. one per
+            worker process (:mod:`sim.worker`); the default builds a new one.
 
     Raises:
         InvalidInputError (a ``ValueError``): bad trajectory, via nodes, skill, camera,
@@ -130,7 +133,9 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
 
         scene.camera_id(camera)  # bad camera: fail before simulating
         renderer = VideoRenderer(scene, video, width=width, height=height, fps=fps, camera=camera)
-    tracker = Tracker(scene, tracker_config)
+    if tracker is not None and tracker_config is not None and tracker_config != tracker.config:
+        raise InvalidInputError("tracker_config differs from the given tracker's config; pass one of them")
+    tracker = Tracker(scene, tracker_config) if tracker is None else tracker.reset(scene)
     timed_base = TimedTrajectory(layout.frame.to_base(X), timed_skill.duration)
     monitor = layout.monitor(scene)
     listeners = [] if on_tick is None else [on_tick]

@@ -385,10 +385,15 @@ def test_ctrl_c_during_a_forced_run_exits_130_and_leaves_no_stale_report(tmp_pat
     out = tmp_path / "run"
     assert main(["run", "pushing", "--scenes", "1", "--video", "none", "--out", str(out)]) == 0  # an earlier run
     mine = _user_files(out)
+    def stamp(path):
+        st = path.stat()
+        return st.st_ino, st.st_mtime_ns
+
+    old_skill = stamp(out / "skill.npz")
     proc = _mccb("run", "pushing", "--scenes", "3", "--out", str(out), "--force", cwd=tmp_path)
-    # the first scene has started once its video is being written under a temporary name
-    _wait_for(lambda: any(p.name.startswith(".scene_00.tmp-") for p in out.iterdir()), proc)
-    time.sleep(0.5)  # inside the rollout, with the encoder running
+    # --force removed the earlier run's files; the new skill.npz is written just before the scenes start
+    _wait_for(lambda: (out / "skill.npz").is_file() and stamp(out / "skill.npz") != old_skill, proc)
+    time.sleep(1.0)  # inside the rollouts, the filmed scene's encoder running
     _ctrl_c(proc)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr

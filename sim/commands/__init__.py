@@ -16,7 +16,7 @@ from typing import Any, Callable
 from sim.exceptions import SimError
 
 __all__ = ["import_simulator", "skill_names", "skill_type", "add_skill", "progress_bar", "add_robot", "add_limits",
-           "limits_of"]
+           "limits_of", "add_executor"]
 
 
 def import_simulator():
@@ -87,3 +87,19 @@ def limits_of(args: argparse.Namespace):
 
     path = getattr(args, "limits", None)
     return DEFAULT_LIMITS if path is None else Limits.from_json(path)
+
+
+def add_executor(parser: argparse.ArgumentParser, unit: str = "scene") -> None:
+    """``--workers``, ``--executor local|ray`` and ``--address`` (:mod:`mccb.parallel`): where the scenes run."""
+    from mccb.commands import options
+
+    parser.add_argument("--workers", type=options.positive_int, default=None, metavar="N",
+                        help=f"processes of the local pool, one {unit} each (default: every core; 1 runs in this "
+                             "process); with --executor ray and no --address, the CPUs of the local Ray instance; "
+                             "results are identical for any N")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="where the scenes run: a local process pool (default) or Ray "
+                             '(pip install "mccb[ray]"); the results are the same')
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="the Ray cluster to run on, e.g. auto or HOST:6379 (after `ray start --head` "
+                             "there); default: start a local Ray instance")

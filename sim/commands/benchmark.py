@@ -7,7 +7,7 @@ import sys
 import time
 
 from mccb.commands import options
-from sim.commands import add_limits, add_robot, import_simulator, limits_of, skill_names
+from sim.commands import add_executor, add_limits, add_robot, import_simulator, limits_of, skill_names
 
 HELP = "success rate of every method on every skill in K new scenes"
 DESCRIPTION = ("For each skill and method (the five MCCB weightings, ProMP, DMP) learn from the demonstrations, "
@@ -32,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--source", choices=("embedded", "rail"), default="embedded",
                    help="demonstrations: the embedded ones, or the RAIL recordings (see --rail-dir)")
     options.add_rail_dir(p)
-    options.add_workers(p, default=2, unit="(skill, method) pair")
+    add_executor(p)
     options.add_out(p, help="output folder")
     add_robot(p)
     add_limits(p)
@@ -45,8 +45,10 @@ def run(args: argparse.Namespace) -> int:
     from mccb.output import RunFolder
     from sim.benchmark import benchmark, markdown_table, validate, write_report, write_tables
 
-    workers = options.cap_workers(args.workers, len(args.skills) * len(args.methods))
-    validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers)
+    n_tasks = len(args.skills) * len(args.methods) * args.scenes
+    workers = None if args.workers is None else options.cap_workers(args.workers, n_tasks)
+    validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers, args.executor,
+             args.address)
     limits = limits_of(args)
     with RunFolder(args.out, args.force, planned=FILES, command="mccb benchmark sim") as out:
         # The workers write the cells (cells/<skill>/<method>/) into the staging folder; it is
@@ -57,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
                       file=sys.stderr, leave=False) as bar:
                 rows = benchmark(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
                                  source=args.source, rail_dir=args.rail_dir, workers=workers,
-                                 on_done=lambda r: bar.update(1), robot=args.robot, limits=limits, out=staging)
+                                 on_done=lambda r: bar.update(1), robot=args.robot, limits=limits, out=staging,
+                                 executor=args.executor, address=args.address)
             wall = time.perf_counter() - t0
             write_tables(rows, staging, wall)
             write_report(rows, staging, wall)

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from mccb.commands import options
 from mccb.output import check_input_file
-from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, limits_of, progress_bar
+from sim.commands import (add_executor, add_limits, add_robot, add_skill, check_camera, import_simulator,
+                          limits_of, progress_bar)
 
 HELP = "demonstrate, learn, reproduce and validate a skill in the sim"
 DESCRIPTION = ("The main job: take demonstrations of SKILL (the embedded ones by default), learn it with MCCB, "
@@ -37,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="video camera: front, side or top (default: the skill's, which shows its contacts)")
     add_robot(p)
     add_limits(p)
+    add_executor(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,12 +50,14 @@ def run(args: argparse.Namespace) -> int:
     if args.demos is not None:
         check_input_file(args.demos, "--demos")
     limits = limits_of(args)
+    workers = None if args.workers is None else options.cap_workers(args.workers, args.scenes)
     from sim.pipeline import run_skill, summary_table
 
     result = run_skill(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
                        video=args.video, force=args.force, camera=args.camera,
                        progress=lambda m: print(m, file=sys.stderr), bar=progress_bar(f"{args.skill}: scenes"),
-                       robot=args.robot, limits=limits)
+                       robot=args.robot, limits=limits, workers=workers, executor=args.executor,
+                       address=args.address)
     echo(summary_table(result.report))
     files = ["report.json", "skill.npz", *result.report["videos"]]
     echo(f"wrote {', '.join(str(Path(result.out) / f) for f in files)}")
