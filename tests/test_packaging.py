@@ -37,7 +37,7 @@ DISTRIBUTIONS = {
     "numpy": "numpy", "scipy": "scipy", "sklearn": "scikit-learn", "cvxpy": "cvxpy",
     "threadpoolctl": "threadpoolctl", "mujoco": "mujoco", "dm_control": "dm-control", "mink": "mink",
     "imageio": "imageio", "imageio_ffmpeg": "imageio-ffmpeg", "matplotlib": "matplotlib", "tqdm": "tqdm",
-    "movement_primitives": "movement-primitives", "pytransform3d": "pytransform3d",
+    "movement_primitives": "movement-primitives", "pytransform3d": "pytransform3d", "PIL": "pillow",
 }
 
 
