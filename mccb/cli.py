@@ -35,7 +35,7 @@ __all__ = ["main", "Parser", "UsageError", "CORE_COMMANDS", "ENTRY_POINT_GROUP",
 #: Entry-point group through which packages add commands.
 ENTRY_POINT_GROUP = "mccb.commands"
 #: Commands of the core: words -> module.
-CORE_COMMANDS = {("evaluate",): "mccb.commands.evaluate"}
+CORE_COMMANDS = {("evaluate",): "mccb.commands.evaluate", ("reproduce",): "mccb.commands.reproduce"}
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 

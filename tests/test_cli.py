@@ -42,7 +42,7 @@ def test_the_core_cli_never_names_the_simulator():
     # the simulator's commands arrive through the entry-point group
     eps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["entry-points"]["mccb.commands"]
     assert eps == {"sim.track": "sim.commands.track", "sim.demonstrate": "sim.commands.demonstrate",
-                   "run": "sim.commands.run", "benchmark.sim": "sim.commands.benchmark"}
+                   "sim.scene": "sim.commands.scene", "run": "sim.commands.run", "benchmark.sim": "sim.commands.benchmark"}
 
 
 def test_help_lists_every_command(capsys):
@@ -57,7 +57,7 @@ def test_help_lists_every_command(capsys):
 
 @pytest.mark.parametrize("argv, prog, needle", [
     (["juggle"], "mccb", "invalid choice: 'juggle'"),
-    (["sim"], "mccb sim", "choose a command: demonstrate, track"),
+    (["sim"], "mccb sim", "choose a command: demonstrate, scene, track"),
     (["sim", "track"], "mccb sim track", "the following arguments are required"),
     (["run", "picking", "--seed=-1"], "mccb run", "argument --seed: expected an integer of at least 0"),
     (["run", "picking", "--seed", "-1"], "mccb run", "argument --seed"),

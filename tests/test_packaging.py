@@ -134,7 +134,7 @@ def test_the_wheel_works_from_any_directory(tmp_path):
                          timeout=120)
     assert out.returncode == 0, out.stderr
     listed, version = out.stdout.strip().splitlines()
-    assert listed == "['benchmark sim', 'evaluate', 'run', 'sim demonstrate', 'sim track']"
+    assert listed == "['benchmark sim', 'evaluate', 'reproduce', 'run', 'sim demonstrate', 'sim scene', 'sim track']"
     assert version == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert list(target.glob("sim/assets/*.xml")) and list(target.glob("sim/data/*_demos.mat"))
     assert list(target.glob("*.dist-info/entry_points.txt"))
