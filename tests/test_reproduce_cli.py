@@ -45,6 +45,7 @@ def test_the_written_trajectory_meets_start_goal_and_via_exactly(skill_file, tmp
     for node, p in via.items():
         assert np.max(np.abs(X[node] - p)) <= 1e-9
     assert f"wrote {out}" in stdout and "via nodes 20,45" in stdout
+    assert "note: the skill was learned with via nodes 20; these targets constrain 20,45" in err
     # the file is what the library gives for the same constraints, bit for bit
     model = mccb.MCCB.load(skill_file)
     assert np.array_equal(X, model.reproduce(start, goal, via))
@@ -56,7 +57,7 @@ def test_bounds_and_max_step_hold_and_the_points_still_meet_exactly(skill_file, 
     code, _, err = _run(["reproduce", skill_file, "--start", _csv(start), "--goal", _csv(goal),
                          "--via", f"20:{_csv(via)}", "--lower", "-inf,-inf,0.0", "--upper", "inf,inf,0.2",
                          "--max-step", "0.06", "--out", out], capsys)
-    assert code == 0, err
+    assert code == 0 and err == "", err  # the learned via node constrained: no note
     X = np.load(out)
     assert X[:, 2].min() >= -1e-7 and X[:, 2].max() <= 0.2 + 1e-7
     assert np.linalg.norm(np.diff(X, axis=0), axis=1).max() <= 0.06 + 1e-7

@@ -254,4 +254,10 @@ def run(args: argparse.Namespace) -> int:
     bounded = [k for k in ("lower", "upper", "max_step") if k in found]
     echo(f"wrote {args.out}: ({T}, {n}) trajectory; via nodes {via}; largest start/goal/via error {err:.2g}"
          + (f"; with {', '.join(bounded)}" if bounded else ""))
+    given, learned = sorted(n for n, _ in found.get("via", [])), sorted(int(v) for v in model.via_nodes_)
+    if learned and given != learned:  # allowed (any node may be constrained), but rarely what was meant
+        import sys
+
+        echo(f"mccb reproduce: note: the skill was learned with via nodes {','.join(map(str, learned))}; "
+             f"these targets constrain {','.join(map(str, given)) or 'none'}", file=sys.stderr)
     return 0
