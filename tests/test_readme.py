@@ -11,9 +11,9 @@ How the README is run (the rules a README edit has to keep):
 * **The programs.** ``.venv/bin/python`` and ``.venv/bin/mccb`` in that folder are small
   scripts that run this test's interpreter (``sys.executable``) and the ``mccb`` entry
   point installed beside it, so every line runs exactly as printed.
-* **The Quick start's block** (its install-and-run lines) is not run here (CI runs them). What it leaves behind for later
-  blocks, ``runs/picking/`` of ``mccb run picking``, is made first by the same command
-  with ``--scenes 1 --video none``.
+* **The Quick start's block** (its install-and-run lines) is not run here (CI runs them).
+  What it leaves behind for later blocks, ``runs/picking/`` of ``mccb run picking``, is
+  made first by the same command with ``--scenes 1 --video none``.
 * **Small arguments.** A block preceded by ``<!-- readme-test: "A" -> "B"; 'C' -> 'D' -->``
   runs with each ``A`` replaced by ``B`` (each ``A`` must occur in the block, so the marker
   cannot go stale); nothing else is changed. The README uses it for fewer scenes, skills,

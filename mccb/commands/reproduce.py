@@ -45,7 +45,7 @@ __all__ = ["TARGETS_SCHEMA", "point_type", "via_type", "bound_type", "read_targe
 TARGETS_SCHEMA = "mccb.targets/1"
 
 HELP = "reproduce a saved skill under a new start, goal and via points, and save the trajectory"
-DESCRIPTION = ("Load SKILL.npz (written by MCCB.save or mccb run), solve the reproduction for --start, --goal and "
+DESCRIPTION = ("Load SKILL.npz (written by MCCB.save), solve the reproduction for --start, --goal and "
                "--via points (met exactly) with optional --lower/--upper bounds and --max-step, and write the "
                "(T, n) trajectory to --out as .npy. Constraints may come from --targets FILE.json; values on the "
                "command line replace the file's. Exit 0 written, 2 bad input.")
@@ -92,7 +92,8 @@ def via_type(text: str) -> tuple[int, list[float]]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("skill", metavar="SKILL.npz", help="a saved skill: MCCB.save(...), or skill.npz of mccb run")
+    p.add_argument("skill", metavar="SKILL.npz",
+                   help="a saved skill, as MCCB.save(...) writes it (e.g. a run's skill.npz)")
     p.add_argument("--targets", default=None, metavar="FILE.json",
                    help=f"start, goal, via points and bounds as JSON ({TARGETS_SCHEMA}; e.g. written by a "
                         "simulator's scene command); options given here replace its values")
