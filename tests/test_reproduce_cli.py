@@ -128,6 +128,10 @@ BAD_INPUTS = [
     ("targets with a bad via", ["--targets", "{bad}"],
      '{"schema": "mccb.targets/1", "start": [0,0,0], "goal": [1,0,0], "via": [{"node": 2.5, "point": [0,0,0]}]}',
      "'via[0].node' must be a node index"),
+    ("targets of the wrong dimension", ["--targets", "{bad}"],
+     '{"schema": "mccb.targets/1", "start": [0, 0], "goal": [1, 0, 0]}', "'start' of "),
+    ("via of the wrong dimension", [*GOOD, "--via", "20:1,2"], None,
+     "the via point at node 20 (--via) has 2 coordinate(s)"),
     ("out not .npy", [*GOOD, "--out", "{tmp}/traj.csv"], None, "must end in .npy"),
     ("out in a missing folder", [*GOOD, "--out", "{tmp}/no/traj.npy"], None, "does not exist; create it"),
 ]

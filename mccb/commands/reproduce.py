@@ -204,10 +204,12 @@ def read_targets(path: str | Path) -> dict[str, Any]:
 # --------------------------------------------------------------------------- the command
 def _constraints(args: argparse.Namespace) -> dict[str, Any]:
     found = read_targets(args.targets) if args.targets is not None else {}
+    found["_label"] = {k: f"{k!r} of {args.targets}" for k in found}  # where each value came from, for messages
     for key in ("start", "goal", "via", "lower", "upper", "max_step"):
         value = getattr(args, key)
         if value is not None:
             found[key] = value
+            found["_label"][key] = f"--{key}"
     missing = [k for k in ("start", "goal") if k not in found]
     if missing:
         where = " (or in --targets)" if args.targets is None else f" (neither given nor in {args.targets})"
@@ -221,9 +223,10 @@ def _constraints(args: argparse.Namespace) -> dict[str, Any]:
 
 def _check_dimension(found: dict[str, Any], n: int) -> None:
     """Every point and bound has the skill's dimension ``n`` (named by the option it came from)."""
-    named = [("--start", found["start"]), ("--goal", found["goal"])]
-    named += [(f"--via {node}:...", p) for node, p in found.get("via", [])]
-    named += [(f"--{k}", found[k]) for k in ("lower", "upper") if k in found]
+    label = found["_label"]
+    named = [(label["start"], found["start"]), (label["goal"], found["goal"])]
+    named += [(f"the via point at node {node} ({label['via']})", p) for node, p in found.get("via", [])]
+    named += [(label[k], found[k]) for k in ("lower", "upper") if k in found]
     for label, value in named:
         if len(value) != n:
             raise InvalidInputError(f"{label} has {len(value)} coordinate(s), but the skill is {n}-D; "
