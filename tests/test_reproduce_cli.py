@@ -223,18 +223,21 @@ def test_sim_scene_bad_input_exits_2(argv, needle, tmp_path, capsys):
 
 @pytest.mark.slow
 def test_skill_to_scene_to_trajectory_to_the_simulator(tmp_path, capsys):
-    """The README's path: a learned skill, a new scene by seed, its trajectory, tracked by the Panda."""
-    from sim.pipeline import learn_skill
-    from sim.skill_data import load_demonstrations
-
-    learn_skill(load_demonstrations("picking")).save(tmp_path / "skill.npz")
-    scene, traj, report = tmp_path / "scene.json", tmp_path / "traj.npy", tmp_path / "report.json"
-    assert _run(["sim", "scene", "picking", "--seed", "7", "--out", scene], capsys)[0] == 0
-    code, _, err = _run(["reproduce", tmp_path / "skill.npz", "--targets", scene, "--out", traj], capsys)
+    """The README's path: mccb run's skill, a new scene by seed, its trajectory, tracked by the Panda;
+    the trajectory is the one mccb run itself reproduced in that scene."""
+    run = tmp_path / "run"
+    code, _, err = _run(["run", "picking", "--scenes", "2", "--seed", "7", "--video", "none", "--out", run], capsys)
     assert code == 0, err
+    scene, traj, report = tmp_path / "scene.json", tmp_path / "traj.npy", tmp_path / "report.json"
+    assert _run(["sim", "scene", "picking", "--seed", "7", "--scene", "1", "--out", scene], capsys)[0] == 0
+    code, _, err = _run(["reproduce", run / "skill.npz", "--targets", scene, "--out", traj], capsys)
+    assert code == 0 and err == "", err
     targets, X = json.loads(scene.read_text()), np.load(traj)
     for node, p in [(0, targets["start"]), (99, targets["goal"])] + [(v["node"], v["point"]) for v in targets["via"]]:
         assert np.max(np.abs(X[node] - p)) <= 1e-9
+    # mccb run's scene 1: the same reproduction (the table bound is inactive there: solver tolerance only)
+    ran = json.loads((run / "report.json").read_text())["scenes"][1]
+    assert np.max(np.abs(np.array(ran["reproduction"]) - X)) <= 1e-6
     code, stdout, err = _run(["sim", "track", traj, "--skill", "picking", "--via-nodes", "31,64", "--report", report],
                              capsys)
     rep = json.loads(report.read_text())
