@@ -25,7 +25,7 @@ from sklearn.base import BaseEstimator
 from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
 from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
-from mccb.exceptions import InvalidInputError, NotFittedError
+from mccb.exceptions import InfeasibleProblemError, InvalidInputError, NotFittedError, SolverError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
 from mccb.solvers import BoundedSolver, EqualitySolver
@@ -300,12 +300,15 @@ class MCCB(BaseEstimator):
             (T, n) reproduction. With equality constraints only it is the exact
             KKT solution; with bounds, :class:`~mccb.solvers.BoundedSolver`'s,
             feasible to 1e-9 m and certified within a relative 1e-9 of the
-            optimal objective (``model.last_solve_report`` says by how much).
+            optimal objective (``model.last_solve_report`` says by how much). If
+            its Newton systems turn numerically singular (badly conditioned
+            problems), the independent cvxpy/Clarabel solver answers instead,
+            accepted only with status ``optimal`` (``last_solve_report`` is then None).
 
         Raises:
             InvalidInputError: bad points or bounds.
             InfeasibleProblemError: no trajectory meets the constraints.
-            SolverError: the bounded problem was not solved to tolerance.
+            SolverError: the bounded problem was not solved to tolerance by either solver.
         """
         self._check_fitted()
         points = self.constraints(start, goal, via)
@@ -317,9 +320,24 @@ class MCCB(BaseEstimator):
             self._convex[key] = BoundedSolver(self.encoding_.costs, self.weights_)
         solver = self._convex[key]
         with single_threaded():
-            X = solver.solve(points, bounds)
+            try:
+                X = solver.solve(points, bounds)
+            except SolverError as exc:
+                # Numerically singular Newton systems (badly conditioned problems): the independent
+                # cvxpy/Clarabel solver, whose answer is taken only with status "optimal".
+                X = self._reference_solve(points, bounds, exc)
+                self.last_solve_report = None
+                return X
         self.last_solve_report = solver.last_report
         return X
+
+    def _reference_solve(self, points, bounds, cause: Exception) -> np.ndarray:
+        from mccb.solvers import ConvexSolver
+
+        try:
+            return ConvexSolver(self.encoding_.costs, self.weights_).solve(points, bounds)
+        except (SolverError, InfeasibleProblemError):
+            raise cause from None
 
     def reproduce_batch(self, starts, goals, via=None) -> np.ndarray:
         """Many reproductions with the same via nodes, sharing one factorisation.

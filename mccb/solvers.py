@@ -479,10 +479,11 @@ class BoundedSolver:
         ab.reshape(-1)[st["zero_flat"]] = 0.0
         ab[0, st["fixed_idx"]] = 1.0
         factor, info = _pbtrf(ab, lower=1)
-        if info != 0:
-            raise InfeasibleProblemError(
-                f"the reproduction problem has no unique solution with weights {self.weights.tolist()}: "
-                "give a positive weight to a coordinate that the constraints determine"
+        if info != 0:  # a Newton system that is not numerically positive definite
+            raise SolverError(
+                f"the bounded problem's Newton system is numerically singular with weights "
+                f"{self.weights.tolist()} (a badly conditioned problem, e.g. points far outside what the "
+                "demonstrations show under near-zero covariances, or a coordinate weight of zero)"
             )
         return factor
 

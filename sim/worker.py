@@ -84,7 +84,6 @@ def make_sim_executor(name: str = "local", workers: int | None = None, address: 
     rendered = render is not None and getattr(render, "_BACKEND", None) is not None
     if name == "local" and not rendered:
         import sim.api  # noqa: F401  (imported once here, so forked workers start with MuJoCo loaded)
-        import sim.pipeline  # noqa: F401
     return make_executor(name, workers, address, start_method="forkserver" if rendered else None,
                          preload=("sim.api", "sim.worker") if rendered else ())
 

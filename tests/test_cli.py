@@ -136,7 +136,8 @@ def test_sim_errors_are_mccb_errors():
 
 def test_the_dispatcher_catches_the_mccb_tree_not_value_error():
     tree = ast.parse((ROOT / "mccb" / "cli.py").read_text())
-    main_fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "main")
+    # main() pins the thread pools and hands over to _dispatch(), which holds the handlers
+    main_fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_dispatch")
     caught = {n.id for h in ast.walk(main_fn) if isinstance(h, ast.ExceptHandler)
               for n in ast.walk(h.type) if isinstance(n, ast.Name)}
     assert caught == {"UsageError", "KeyboardInterrupt", "MCCBError", "OSError", "SystemExit"}
