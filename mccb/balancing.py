@@ -32,11 +32,21 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from mccb.exceptions import InfeasibleProblemError
+from mccb.exceptions import InfeasibleProblemError, InvalidInputError
 from mccb.objective import CoordinateCost
 from mccb.solvers import EqualitySolver
 
-__all__ = ["scaling_factors", "simplex_grid", "search_alpha", "AlphaSearchResult"]
+__all__ = [
+    "scaling_factors",
+    "simplex_grid",
+    "search_alpha",
+    "AlphaSearchResult",
+    "BalanceProblem",
+    "BALANCES",
+    "DEFAULT_BALANCE",
+    "PAPER_BALANCE",
+    "balance",
+]
 
 
 def scaling_factors(costs: Sequence[CoordinateCost], demos: np.ndarray) -> np.ndarray:
@@ -144,3 +154,270 @@ def _pattern_search(
         if not improved:
             step *= 0.5
     return x, fx
+
+
+# --------------------------------------------------------------------------
+# Balancing objectives beyond the paper's (issue 11): alpha for new situations.
+# --------------------------------------------------------------------------
+
+#: Turns training demonstrations (N, T, n) into one cost per coordinate (the
+#: model's own encoding, with its hyper-parameters fixed).
+Encoder = Callable[[np.ndarray], Sequence[CoordinateCost]]
+
+
+class BalanceProblem:
+    """What an alpha selection may look at: the training demonstrations, nothing else.
+
+    For demonstration j with its points :math:`P_x X = X_j^*` (start, goal and the
+    via nodes) and weights :math:`w = \\alpha / \\beta`,
+
+    * the *training error* is :math:`e_j(\\alpha) = \\mathrm{SSE}(X_r^j(\\alpha), X_d^j)`
+      with :math:`X_r^j` from the encoding of all N demonstrations (eq. 19);
+    * the *held-out error* is :math:`\\tilde e_j(\\alpha) = \\mathrm{SSE}(\\tilde X_r^j(\\alpha), X_d^j)`
+      with :math:`\\tilde X_r^j` from the encoding of the N - 1 others and their own
+      :math:`\\beta^{(-j)}` (eq. 18 on those N - 1): the error the method makes
+      on a demonstration it has not seen, which is what a new scene asks of it.
+
+    The leave-one-out encodings are built on first use (N extra GMM fits).
+
+    Args:
+        demos: (N, T, n) training demonstrations.
+        nodes: (m,) constrained nodes (start, via nodes, goal).
+        solver: Equality solver over the encoding of all N demonstrations.
+        beta: (C,) scaling factors of that encoding.
+        encoder: Encodes a subset of the demonstrations as the model does.
+        resolution: Grid step 1 / resolution of :meth:`search`.
+        tolerance: Smallest pattern-search step of :meth:`search`.
+    """
+
+    def __init__(
+        self,
+        demos: np.ndarray,
+        nodes: np.ndarray,
+        solver: EqualitySolver,
+        beta: np.ndarray,
+        encoder: Encoder,
+        resolution: int = 20,
+        tolerance: float = 1e-4,
+    ) -> None:
+        self.demos = np.asarray(demos, dtype=float)
+        self.nodes = np.asarray(nodes, dtype=np.intp)
+        self.solver = solver
+        self.beta = np.asarray(beta, dtype=float)
+        self.encoder = encoder
+        self.resolution = int(resolution)
+        self.tolerance = float(tolerance)
+        self._folds: list[tuple[EqualitySolver, np.ndarray]] | None = None
+        self._cache: dict[tuple[str, bytes], np.ndarray] = {}
+        self._results: dict[str, AlphaSearchResult] = {}
+
+    @property
+    def n_demos(self) -> int:
+        return self.demos.shape[0]
+
+    @property
+    def uniform_alpha(self) -> np.ndarray:
+        """The alpha of uniform weights, :math:`\\alpha \\propto \\beta`."""
+        return self.beta / self.beta.sum()
+
+    @property
+    def folds(self) -> list[tuple[EqualitySolver, np.ndarray]]:
+        """(solver, beta) of the encoding without demonstration j, for each j."""
+        if self._folds is None:
+            if self.n_demos < 3:
+                raise InvalidInputError(
+                    f"a held-out balance needs at least 3 demonstrations (2 to encode, 1 to hold out), "
+                    f"got {self.n_demos}; use weights='paper' or a fixed weighting"
+                )
+            folds = []
+            for j in range(self.n_demos):
+                rest = np.delete(self.demos, j, axis=0)
+                costs = tuple(self.encoder(rest))
+                folds.append((EqualitySolver(costs), scaling_factors(costs, rest)))
+            self._folds = folds
+        return self._folds
+
+    def training_errors(self, alpha: np.ndarray) -> np.ndarray:
+        """(N,) training errors :math:`e_j(\\alpha)` (inf where infeasible)."""
+        key = ("train", np.asarray(alpha, dtype=float).tobytes())
+        if key not in self._cache:
+            try:
+                X = self.solver.solve(alpha / self.beta, self.nodes, self.demos[:, self.nodes, :])
+                e = np.sum((X - self.demos) ** 2, axis=(1, 2))
+            except InfeasibleProblemError:
+                e = np.full(self.n_demos, np.inf)
+            self._cache[key] = e
+        return self._cache[key]
+
+    def held_out_errors(self, alpha: np.ndarray, same_weights: bool = False) -> np.ndarray:
+        """(N,) held-out errors :math:`\\tilde e_j(\\alpha)` (inf where infeasible).
+
+        With ``same_weights`` every fold uses the final weights
+        :math:`w = \\alpha / \\beta` (this problem's beta) instead of
+        :math:`\\alpha / \\beta^{(-j)}`.
+        """
+        key = ("held_out_w" if same_weights else "held_out", np.asarray(alpha, dtype=float).tobytes())
+        if key not in self._cache:
+            e = np.empty(self.n_demos)
+            for j, (solver, beta) in enumerate(self.folds):
+                try:
+                    X = solver.solve(alpha / (self.beta if same_weights else beta), self.nodes,
+                                     self.demos[j, self.nodes, :])
+                    e[j] = np.sum((X - self.demos[j]) ** 2)
+                except InfeasibleProblemError:
+                    e[j] = np.inf
+            self._cache[key] = e
+        return self._cache[key]
+
+    def result(self, name: str) -> AlphaSearchResult:
+        """The alpha of balance ``name`` on this problem, computed once (balances build on each other)."""
+        if name not in self._results:
+            self._results[name] = BALANCES[name](self)
+        return self._results[name]
+
+    def search(self, f: Callable[[np.ndarray], float]) -> AlphaSearchResult:
+        """Minimise f over the simplex: the grid, the uniform point, then pattern search."""
+        count = 0
+
+        def g(alpha: np.ndarray) -> float:
+            nonlocal count
+            count += 1
+            return float(f(alpha))
+
+        grid = np.vstack([simplex_grid(len(self.beta), self.resolution), self.uniform_alpha])
+        errors = np.array([g(a) for a in grid])
+        best = int(np.argmin(errors))
+        alpha, best_error = grid[best].copy(), float(errors[best])
+        grid_error = best_error
+        alpha, best_error = _pattern_search(g, alpha, best_error, 0.5 / self.resolution, self.tolerance)
+        return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=count)
+
+
+def _balance_paper(p: BalanceProblem) -> AlphaSearchResult:
+    """The paper's balance, eq. (19): least total *training* SSE (:func:`search_alpha`)."""
+    return search_alpha(p.solver, p.beta, p.demos, p.nodes, p.resolution, p.tolerance)
+
+
+def _balance_cv(p: BalanceProblem) -> AlphaSearchResult:
+    """Least total held-out SSE: :math:`\\min_\\alpha \\sum_j \\tilde e_j(\\alpha)`."""
+    return p.search(lambda a: np.sum(p.held_out_errors(a)))
+
+
+def _balance_cv_log(p: BalanceProblem) -> AlphaSearchResult:
+    """Least geometric mean of the held-out SSEs: :math:`\\min_\\alpha \\sum_j \\log \\tilde e_j(\\alpha)`.
+
+    A relative criterion: every held-out demonstration counts alike, however
+    large its own error, so one hard demonstration cannot pull alpha alone.
+    """
+    return p.search(lambda a: np.sum(np.log(np.maximum(p.held_out_errors(a), 1e-300))))
+
+
+def _balance_cv_w(p: BalanceProblem) -> AlphaSearchResult:
+    """As ``"cv"``, every fold using the final weights :math:`w = \\alpha / \\beta`."""
+    return p.search(lambda a: np.sum(p.held_out_errors(a, same_weights=True)))
+
+
+def _balance_cv_log_w(p: BalanceProblem) -> AlphaSearchResult:
+    """As ``"cv-log"``, every fold using the final weights :math:`w = \\alpha / \\beta`."""
+    return p.search(lambda a: np.sum(np.log(np.maximum(p.held_out_errors(a, same_weights=True), 1e-300))))
+
+
+def _balance_blend(p: BalanceProblem) -> AlphaSearchResult:
+    """Half training, half held-out error, each relative to its value at uniform weights.
+
+    .. math:: \\min_\\alpha \\tfrac12 \\frac{\\sum_j e_j(\\alpha)}{\\sum_j e_j(\\alpha_u)}
+              + \\tfrac12 \\frac{\\sum_j \\tilde e_j(\\alpha)}{\\sum_j \\tilde e_j(\\alpha_u)},
+              \\qquad \\alpha_u \\propto \\beta.
+    """
+    u = p.uniform_alpha
+    e0 = max(float(np.sum(p.training_errors(u))), 1e-300)
+    h0 = max(float(np.sum(p.held_out_errors(u))), 1e-300)
+    return p.search(lambda a: 0.5 * np.sum(p.training_errors(a)) / e0 + 0.5 * np.sum(p.held_out_errors(a)) / h0)
+
+
+def _shrink(p: BalanceProblem, alpha: np.ndarray) -> AlphaSearchResult:
+    """Shrink alpha towards the uniform point by the held-out evidence for it.
+
+    :math:`\\alpha_s = \\alpha_u + s\\,(\\alpha - \\alpha_u)`, with s the fraction of
+    held-out demonstrations that ``alpha`` reproduces better than uniform
+    weights do: no evidence, uniform weights; unanimous evidence, ``alpha``.
+    """
+    u = p.uniform_alpha
+    s = float(np.mean(p.held_out_errors(alpha) < p.held_out_errors(u)))
+    a = u + s * (alpha - u)
+    a = np.clip(a, 0.0, None)
+    a /= a.sum()
+    return AlphaSearchResult(alpha=a, error=float(np.sum(p.held_out_errors(a))), grid_error=np.nan, n_evaluations=3)
+
+
+def _balance_shrink_paper(p: BalanceProblem) -> AlphaSearchResult:
+    """The paper's alpha, shrunk towards uniform weights by the held-out evidence (:func:`_shrink`)."""
+    return _shrink(p, p.result("paper").alpha)
+
+
+def _balance_shrink_cv(p: BalanceProblem) -> AlphaSearchResult:
+    """The held-out alpha (``"cv"``), shrunk towards uniform weights by the evidence (:func:`_shrink`)."""
+    return _shrink(p, p.result("cv").alpha)
+
+
+def _balance_segment(p: BalanceProblem) -> AlphaSearchResult:
+    """The best held-out point on the segment from uniform weights to the paper's alpha.
+
+    :math:`\\alpha_s = \\alpha_u + s\\,(\\alpha_{paper} - \\alpha_u)`, s in {0, 0.05, ..., 1},
+    the s of least total held-out SSE: the training fit proposes a direction,
+    the held-out error decides how far to go.
+    """
+    u, a = p.uniform_alpha, p.result("paper").alpha
+    steps = np.linspace(0.0, 1.0, p.resolution + 1)
+    errors = [float(np.sum(p.held_out_errors(u + s * (a - u)))) for s in steps]
+    best = int(np.argmin(errors))
+    alpha = u + steps[best] * (a - u)
+    return AlphaSearchResult(alpha=alpha, error=errors[best], grid_error=min(errors), n_evaluations=len(steps))
+
+
+def _balance_bagged(p: BalanceProblem) -> AlphaSearchResult:
+    """The mean of the paper's alphas learned on each leave-one-out subset (bagging).
+
+    Averages out the fold-to-fold variation of the training-error minimiser.
+    """
+    alphas = []
+    for j, (solver, beta) in enumerate(p.folds):
+        rest = np.delete(p.demos, j, axis=0)
+        alphas.append(search_alpha(solver, beta, rest, p.nodes, p.resolution, p.tolerance).alpha)
+    a = np.mean(alphas, axis=0)
+    a /= a.sum()
+    return AlphaSearchResult(alpha=a, error=float(np.sum(p.held_out_errors(a))), grid_error=np.nan,
+                             n_evaluations=len(alphas))
+
+
+#: Balancing objectives by name: each maps a :class:`BalanceProblem` to its alpha.
+BALANCES: dict[str, Callable[[BalanceProblem], AlphaSearchResult]] = {
+    "paper": _balance_paper,
+    "cv": _balance_cv,
+    "cv-log": _balance_cv_log,
+    "cv-w": _balance_cv_w,
+    "cv-log-w": _balance_cv_log_w,
+    "blend": _balance_blend,
+    "shrink-paper": _balance_shrink_paper,
+    "shrink-cv": _balance_shrink_cv,
+    "segment": _balance_segment,
+    "bagged": _balance_bagged,
+}
+#: The paper's training-error balance (eqs. 19-21).
+PAPER_BALANCE = "paper"
+#: The alpha objective of ``MCCB(weights="auto")``. Measured by
+#: ``scripts/balance_study.py`` (nested leave-one-out on LASA and the three
+#: RAIL skills), no held-out objective above beat the paper's overall: each
+#: wins on some datasets (cv-log-w: pressing -16 %, picking -5 %) and loses
+#: on pushing by 20-45 %, where choosing alpha on N - 2 demonstrations
+#: misleads. So the default stays the paper's until one does.
+DEFAULT_BALANCE = "paper"
+
+
+def balance(name: str, problem: BalanceProblem) -> AlphaSearchResult:
+    """Run the balancing objective ``name`` (a key of :data:`BALANCES`, or ``"auto"``)."""
+    key = DEFAULT_BALANCE if name == "auto" else name
+    if key not in BALANCES:
+        raise InvalidInputError(f"unknown balance {name!r}; choose one of auto, {', '.join(BALANCES)}")
+    return problem.result(key)
+

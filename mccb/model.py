@@ -21,7 +21,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
+from mccb.balancing import BALANCES, AlphaSearchResult, BalanceProblem, balance, scaling_factors
 from mccb.constraints import Bounds, PointConstraints, ViaPoints
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.exceptions import InvalidInputError, NotFittedError
@@ -31,8 +31,12 @@ from mccb.solvers import ConvexSolver, EqualitySolver
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
-#: The paper's five approaches (Sec. IV). "auto" is MCCB, w = alpha / beta.
-PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "auto")
+#: The paper's five approaches (Sec. IV) and the default balance. "paper" is the
+#: paper's MCCB (alpha of least training error, eqs. 17-21); "auto" is
+#: :data:`mccb.balancing.DEFAULT_BALANCE` (the best measured held out). Every
+#: other key of :data:`mccb.balancing.BALANCES` is accepted too (the variants
+#: measured by ``scripts/balance_study.py``).
+PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "paper", "auto")
 
 
 @dataclass(frozen=True)
@@ -121,7 +125,13 @@ class MCCB:
 
     Args:
         n_components: Gaussian components of each coordinate's GMM (paper: 5).
-        weights: ``"auto"`` (MCCB: w = alpha / beta, eqs. 17-21), one of the
+        weights: ``"auto"`` (default): w = alpha / beta (eq. 17) with alpha
+            chosen by :data:`mccb.balancing.DEFAULT_BALANCE`, the balance
+            that measured best held out (today the paper's).
+            ``"paper"``: the paper's MCCB, alpha of least training error
+            (eqs. 19-21), whatever the default. Another balance of
+            :data:`mccb.balancing.BALANCES` (alpha objectives measured by
+            ``scripts/balance_study.py``), one of the
             baselines ``"cartesian"`` (1, 0, 0), ``"tangent"`` (0, 1, 0),
             ``"laplacian"`` (0, 0, 1), ``"uniform"`` (1/3 each, no beta
             scaling, as the paper defines it), or explicit non-negative weights
@@ -141,7 +151,9 @@ class MCCB:
         via_nodes_: Via nodes used during balancing.
         encoding_: The per-coordinate GMR encodings and costs.
         mean_: (T, n) the Cartesian GMR mean.
-        alpha_search_: Details of the alpha search (``weights="auto"`` only).
+        alpha_search_: Details of the alpha search (balances only, e.g. ``"auto"``).
+        balance_: The balance that chose alpha (``"auto"``, ``"paper"``, ...),
+            None for fixed weights.
     """
 
     def __init__(
@@ -204,17 +216,26 @@ class MCCB:
         self.beta_ = scaling_factors(self.encoding_.costs, D)
         self._init_solvers()
         preset = _preset_weights(self.weights, coords, self.beta_)
-        if preset is None:  # "auto"
-            result = search_alpha(self._equality, self.beta_, D, nodes, int(self.alpha_resolution))
+        if preset is None:  # a balance by name: "auto", "paper", ...
+            problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords),
+                                     int(self.alpha_resolution))
+            result = balance(str(self.weights), problem)
             self.alpha_search_: AlphaSearchResult | None = result
+            self.balance_: str | None = _balance_name(str(self.weights))
             self.alpha_ = result.alpha
             self.weights_ = result.alpha / self.beta_
         else:
             self.alpha_search_ = None
+            self.balance_ = None
             self.weights_ = preset
             a = preset * self.beta_
             self.alpha_ = a / a.sum()
         return self
+
+    def _encoder(self, coords: Sequence[Coordinate]):
+        """The encoding of this model's hyper-parameters, for subsets of the demonstrations."""
+        K, reg, seed = int(self.n_components), float(self.reg_covar), self.random_state
+        return lambda demos: encode(demos, coords, K, reg, seed).costs
 
     def _init_solvers(self) -> None:
         self._equality = EqualitySolver(self.encoding_.costs)
@@ -223,8 +244,9 @@ class MCCB:
     def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
         """A copy of this fitted model with other weights, sharing its encoding.
 
-        ``"auto"`` re-runs the alpha search only if this model was not fitted
-        with it. Handy for comparing the paper's five approaches on one fit.
+        A balance (``"auto"``, ``"paper"``, ...) needs the demonstrations, so it
+        is only accepted if this model was fitted with that same balance.
+        Handy for comparing the fixed weightings on one fit.
         """
         self._check_fitted()
         other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
@@ -234,13 +256,15 @@ class MCCB:
         other._init_solvers()
         preset = _preset_weights(weights, self._coordinates(), self.beta_)
         if preset is not None:
-            other.alpha_search_, other.weights_ = None, preset
+            other.alpha_search_, other.weights_, other.balance_ = None, preset, None
             a = preset * self.beta_
             other.alpha_ = a / a.sum()
-        elif self.alpha_search_ is not None:
+        elif self.alpha_search_ is not None and getattr(self, "balance_", None) == _balance_name(weights):
             other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
+            other.balance_ = self.balance_
         else:
-            raise InvalidInputError("with_weights('auto') needs the demonstrations: call fit(D, weights='auto')")
+            raise InvalidInputError(f"with_weights({weights!r}) needs the demonstrations: "
+                                    f"fit MCCB(weights={weights!r}) on them instead")
         return other
 
     # ------------------------------------------------------------- reproducing
@@ -325,6 +349,13 @@ class MCCB:
         return f"MCCB(n_components={self.n_components}, weights={w!r}, random_state={self.random_state})"
 
 
+def _balance_name(weights) -> str | None:
+    """The balance a weights value names ("auto", "paper", ...), None for anything else."""
+    if not isinstance(weights, str):
+        return None
+    return weights if weights == "auto" or weights in BALANCES else None
+
+
 def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
     nodes = {0, T - 1}
     for v in [] if via_nodes is None else via_nodes:
@@ -337,17 +368,18 @@ def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
 
 
 def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | None) -> np.ndarray | None:
-    """Weights of a preset or explicit vector; None for "auto"."""
+    """Weights of a preset or explicit vector; None for a balance ("auto", "paper", ...)."""
     names = [c.name for c in coords]
     C = len(coords)
     if isinstance(weights, str):
-        if weights == "auto":
+        if weights == "auto" or weights in BALANCES:
             return None
         if weights == "uniform":
             return np.full(C, 1.0 / C)
         if weights in names:
             return np.eye(C)[names.index(weights)]
         raise InvalidInputError(f"unknown weight preset {weights!r}; choose one of {', '.join(PRESETS)} "
+                                f"(other balances: {', '.join(b for b in BALANCES if b not in PRESETS)}) "
                                 "or give one non-negative weight per coordinate")
     try:
         w = np.asarray(weights, dtype=float)

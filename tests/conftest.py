@@ -40,10 +40,10 @@ def picking_demos(rail_dir: Path):
 
 @pytest.fixture(scope="session")
 def picking_model(picking_demos):
-    """MCCB fitted on RAIL picking with the paper's via nodes 31 and 64."""
+    """The paper's MCCB (weights="paper") fitted on RAIL picking with its via nodes 31 and 64."""
     import mccb
 
-    return mccb.MCCB(weights="auto", random_state=0).fit(picking_demos, via_nodes=[31, 64])
+    return mccb.MCCB(weights="paper", random_state=0).fit(picking_demos, via_nodes=[31, 64])
 
 
 @pytest.fixture(scope="session")

@@ -55,7 +55,7 @@ def test_start_goal_and_via_points_are_met_exactly(picking_model):
         np.testing.assert_allclose(X[node], p, atol=1e-12, rtol=0)
 
 
-@pytest.mark.parametrize("preset", ["cartesian", "tangent", "laplacian", "uniform", "auto"])
+@pytest.mark.parametrize("preset", ["cartesian", "tangent", "laplacian", "uniform", "paper"])
 def test_banded_solver_agrees_with_a_dense_kkt_solve(picking_model, picking_demos, preset):
     model = picking_model.with_weights(preset)
     start, goal, via = _own_constraints(picking_demos, 2, [31, 64])
@@ -73,7 +73,7 @@ def test_cvxpy_path_agrees_with_kkt_on_equality_only_problems(picking_model, pic
 
 
 def test_inequality_constraints_hold_and_the_problem_is_compiled_once(picking_model, picking_demos):
-    model = picking_model.with_weights("auto")
+    model = picking_model.with_weights("paper")
     start, goal, via = _own_constraints(picking_demos, 0, [31, 64])
     free = model.reproduce(start, goal, via=via)
     lower = np.full((100, 3), -np.inf)

@@ -66,8 +66,9 @@ FloatArray = NDArray[np.float64]
 DATASETS: tuple[str, ...] = ("lasa", *RAIL_SKILLS)
 #: What ``mccb evaluate`` accepts.
 DATASET_CHOICES: tuple[str, ...] = (*DATASETS, "all")
-#: The paper's five approaches; "mccb" is the preset "auto" (w = alpha / beta).
-PRESET_METHODS: tuple[str, ...] = ("cartesian", "tangent", "laplacian", "uniform", "mccb")
+#: The paper's five approaches ("mccb" is the paper's balance, weights "paper")
+#: and "mccb-auto", MCCB's default balance (weights "auto", issue 11).
+PRESET_METHODS: tuple[str, ...] = ("cartesian", "tangent", "laplacian", "uniform", "mccb", "mccb-auto")
 #: The baselines past the paper (movement_primitives).
 BASELINE_METHODS: tuple[str, ...] = ("promp", "dmp")
 METHODS: tuple[str, ...] = (*PRESET_METHODS, *BASELINE_METHODS)
@@ -84,7 +85,8 @@ _PRESET_WEIGHTS: dict[str, str] = {
     "tangent": "tangent",
     "laplacian": "laplacian",
     "uniform": "uniform",
-    "mccb": "auto",
+    "mccb": "paper",
+    "mccb-auto": "auto",
 }
 
 
@@ -226,23 +228,31 @@ def fit_methods(
 ) -> tuple[dict[str, _Reproducer], MCCB | None, MCCB | None]:
     """Fit every method on the training demonstrations D.
 
-    The MCCB presets share one encoding: one fit (with the alpha search only
-    when "mccb" is wanted), the others through :meth:`MCCB.with_weights`.
-    Returns the fitted methods, the "auto" model (None without "mccb") and
-    the model that holds the shared encoding (None without any preset).
+    The MCCB presets share one encoding: one fit (with the paper's alpha search
+    only when "mccb" is wanted), the fixed weightings through
+    :meth:`MCCB.with_weights`; "mccb-auto" is a fit of its own (its balance
+    needs the demonstrations). Returns the fitted methods, the paper's "mccb"
+    model (None without "mccb") and the model that holds the shared encoding
+    (None without any preset).
     """
     fitted: dict[str, _Reproducer] = {}
     auto: MCCB | None = None
     base: MCCB | None = None
     presets = [m for m in methods if m in _PRESET_WEIGHTS]
     if presets:
-        first = "auto" if "mccb" in presets else _PRESET_WEIGHTS[presets[0]]
+        first = "paper" if "mccb" in presets else _PRESET_WEIGHTS[presets[0]]
         base = MCCB(n_components=N_COMPONENTS, weights=first, random_state=0).fit(D, via_nodes=list(via_nodes))
         if "mccb" in presets:
             auto = base
         for m in presets:
             weights = _PRESET_WEIGHTS[m]
-            fitted[m] = base if weights == first else base.with_weights(weights)
+            if weights == first:
+                fitted[m] = base
+            elif weights == "auto":
+                fitted[m] = MCCB(n_components=N_COMPONENTS, weights="auto", random_state=0).fit(
+                    D, via_nodes=list(via_nodes))
+            else:
+                fitted[m] = base.with_weights(weights)
     if "promp" in methods:
         fitted["promp"] = ProMPBaseline().fit(D)
     if "dmp" in methods:

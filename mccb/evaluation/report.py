@@ -66,6 +66,7 @@ METHOD_LABELS: dict[str, str] = {
     "laplacian": "Laplacian",
     "uniform": "Uniform",
     "mccb": "MCCB",
+    "mccb-auto": "MCCB (auto)",
     "promp": "ProMP",
     "dmp": "DMP",
 }

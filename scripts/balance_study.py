@@ -1,0 +1,184 @@
+"""Which balancing objective carries over to new situations? (issue 11)
+
+Runs every balance of :data:`mccb.balancing.BALANCES` next to the four fixed
+weightings, the ProMP and the DMP on LASA (25 shapes), picking, pressing and
+pushing, under
+
+* the paper's protocol (``train``): fit on all N demonstrations, reproduce each
+  one under its own start, goal (and via) points;
+* nested leave-one-out (``loo``): for each k, fit on the N - 1 others -- every
+  alpha selection, including its own inner leave-one-out, sees only those
+  N - 1 -- and reproduce demonstration k.
+
+Preprocessing and scoring are those of ``mccb evaluate``
+(:mod:`mccb.evaluation.protocol`): the fixed weightings, "paper", ProMP and DMP
+rows reproduce its tables. Prints mean and median SSE per method, dataset and
+protocol, and the fit time of each balance on RAIL picking (6 demonstrations x
+100 nodes, median of 3, BLAS pinned to one thread).
+
+Usage::
+
+    nice python scripts/balance_study.py [--out DIR] [--workers 2] [--datasets lasa,picking,...]
+
+``--out`` keeps the per-demonstration SSEs and every alpha (``sse.csv``,
+``alphas.csv``) for a closer look.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from mccb.balancing import BALANCES, DEFAULT_BALANCE, BalanceProblem
+from mccb.evaluation.protocol import (
+    DATASETS,
+    N_COMPONENTS,
+    constraints_of,
+    fit_methods,
+    load_demonstrations,
+    skills_of,
+    via_nodes_of,
+)
+from mccb.model import MCCB, _balancing_nodes
+
+FIXED = ("cartesian", "tangent", "laplacian", "uniform")
+BASELINES = ("promp", "dmp")
+#: Alpha objectives on the paper's encoding (5 components per coordinate).
+VARIANTS = tuple(BALANCES)
+ROWS = (*FIXED, *VARIANTS, *BASELINES)
+
+
+def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
+    """Every method fitted on ``train`` only; returns (reproducers, alphas of the balances)."""
+    base = MCCB(n_components=N_COMPONENTS, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
+    nodes = _balancing_nodes(via_nodes, train.shape[1])
+    problem = BalanceProblem(train, nodes, base._equality, base.beta_, base._encoder(base._coordinates()),
+                             int(base.alpha_resolution))
+    fitted = {m: base.with_weights(m) for m in FIXED}
+    alphas = {}
+    for v in variants:
+        alpha = problem.result(v).alpha
+        alphas[v] = alpha
+        fitted[v] = base.with_weights(alpha / base.beta_)
+    fitted.update(fit_methods(train, BASELINES, via_nodes)[0])
+    return fitted, alphas
+
+
+def nested_loo(D: np.ndarray, via_nodes, variants=VARIANTS):
+    """Per-fold alphas and held-out reproductions: fold k is fitted on ``np.delete(D, k)`` only."""
+    reps: dict[str, np.ndarray] = {}
+    alphas: list[dict[str, np.ndarray]] = []
+    for k in range(D.shape[0]):
+        fitted, a = fit_all(np.delete(D, k, axis=0), via_nodes, variants)
+        alphas.append(a)
+        start, goal, via = constraints_of(D[k], via_nodes)
+        for m, model in fitted.items():
+            reps.setdefault(m, np.empty_like(D))[k] = model.reproduce(start, goal, via)
+    return reps, alphas
+
+
+def run_task(task: tuple[str, str, str, tuple[str, ...]]):
+    dataset, skill, protocol, variants = task
+    with threadpool_limits(1):
+        D = load_demonstrations(dataset, skill)
+        via_nodes = via_nodes_of(dataset)
+        if protocol == "train":
+            fitted, a = fit_all(D, via_nodes, variants)
+            alphas = [a]
+            reps = {m: np.stack([f.reproduce(*constraints_of(D[j], via_nodes)) for j in range(len(D))])
+                    for m, f in fitted.items()}
+        else:
+            reps, alphas = nested_loo(D, via_nodes, variants)
+        sse = {m: np.sum((reps[m] - D) ** 2, axis=(1, 2)) for m in reps}
+    return task[:3], sse, alphas
+
+
+def fit_times(variants=VARIANTS, repeat: int = 3) -> dict[str, float]:
+    """Median fit time of each balance on RAIL picking, fresh models, one BLAS thread."""
+    D = load_demonstrations("picking", "picking")
+    out = {}
+    with threadpool_limits(1):
+        for v in ("cartesian", *variants):
+            times = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                MCCB(n_components=N_COMPONENTS, weights=v, random_state=0).fit(D, via_nodes=[31, 64])
+                times.append(time.perf_counter() - t0)
+            out[v] = statistics.median(times)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=None, help="folder for sse.csv and alphas.csv")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--datasets", default=",".join(DATASETS))
+    ap.add_argument("--protocols", default="train,loo")
+    ap.add_argument("--variants", default=",".join(VARIANTS), help="balances to run (default: all)")
+    args = ap.parse_args()
+    datasets = [d for d in args.datasets.split(",") if d]
+    protocols = [p for p in args.protocols.split(",") if p]
+    variants = tuple(v for v in args.variants.split(",") if v)
+    tasks = [(d, s, p, variants) for p in protocols for d in datasets for s in skills_of(d)]
+    t0 = time.perf_counter()
+    results = []
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for r in pool.map(run_task, tasks):
+            results.append(r)
+            print(f"  done {r[0]}", file=sys.stderr, flush=True)
+    wall = time.perf_counter() - t0
+
+    sse: dict[tuple[str, str, str], list[float]] = {}
+    for (d, s, p), per_method, _ in results:
+        for m, e in per_method.items():
+            sse.setdefault((d, p, m), []).extend(float(x) for x in e)
+
+    print(f"Balance study: mean / median SSE per method (default balance: {DEFAULT_BALANCE!r}); wall {wall:.0f} s")
+    for p in protocols:
+        print(f"\n## protocol {p}\n")
+        print("| method | " + " | ".join(datasets) + " |")
+        print("|---|" + "---:|" * len(datasets))
+        rows = [m for m in ROWS if all((d, p, m) in sse for d in datasets)]
+        for m in rows:
+            cells = []
+            for d in datasets:
+                v = np.array(sse[(d, p, m)])
+                best = min(np.mean(sse[(d, p, x)]) for x in rows)
+                mark = "**" if np.mean(v) == best else ""
+                cells.append(f"{mark}{np.mean(v):.4g}{mark} / {np.median(v):.4g}")
+            print(f"| {m} | " + " | ".join(cells) + " |")
+
+    times = fit_times(variants)
+    print("\nfit time on RAIL picking (6 x 100 x 3, via nodes 31, 64; median of 3, one BLAS thread):")
+    for v, t in times.items():
+        print(f"  {v:14s} {t:7.3f} s")
+
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        with open(args.out / "sse.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["dataset", "skill", "protocol", "method", "demo", "sse"])
+            for (d, s, p), per_method, _ in results:
+                for m, e in per_method.items():
+                    for j, x in enumerate(e):
+                        w.writerow([d, s, p, m, j, f"{x:.10g}"])
+        with open(args.out / "alphas.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["dataset", "skill", "protocol", "fold", "balance", "alpha_c", "alpha_g", "alpha_l"])
+            for (d, s, p), _, alphas in results:
+                for k, a in enumerate(alphas):
+                    for v, x in a.items():
+                        w.writerow([d, s, p, k if p == "loo" else "", v, *[f"{y:.6g}" for y in x]])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
