@@ -53,7 +53,64 @@ FIXED = ("cartesian", "tangent", "laplacian", "uniform")
 BASELINES = ("promp", "dmp")
 #: Alpha objectives on the paper's encoding (5 components per coordinate).
 VARIANTS = tuple(BALANCES)
-ROWS = (*FIXED, *VARIANTS, *BASELINES)
+ROWS = (*FIXED, *VARIANTS, "paper-k", *BASELINES)
+
+
+#: Study-only variant (not in the library: too slow to fit, ~100 trial GMM fits):
+#: each coordinate's GMM size by leave-one-out likelihood, then the paper's alpha.
+K_VARIANT = "paper-k"
+K_CANDIDATES = (2, 3, 4, 5, 6)
+
+
+def select_components(train: np.ndarray, coords, candidates=K_CANDIDATES, max_iter: int = 30) -> tuple[int, ...]:
+    """Per coordinate, the GMM size whose GMR best predicts a held-out training demonstration.
+
+    Score of K: sum over j of the Gaussian log density of demonstration j's rows
+    :math:`A_c X_d^j` under the GMR mean and covariance fitted on the others.
+    """
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+
+    from mccb.gmr import GaussianMixtureRegression
+
+    warnings.filterwarnings("ignore", category=ConvergenceWarning)  # trial fits stop at max_iter on purpose
+    N, T, n = train.shape
+    chosen = []
+    for coord in coords:
+        A = coord.operator(T)
+        Y = np.stack([np.asarray(A @ X) for X in train])
+        t_rows = np.arange(A.shape[0]) / (T - 1)
+        scores = []
+        for K in candidates:
+            score = 0.0
+            for j in range(N):
+                rest = np.delete(Y, j, axis=0).reshape(-1, n)
+                g = GaussianMixtureRegression(n_components=K, random_state=0, max_iter=max_iter)
+                pred = g.fit(np.tile(t_rows, N - 1), rest).predict(t_rows)
+                L = np.linalg.cholesky(pred.covariance)
+                z = np.linalg.solve(L, (Y[j] - pred.mean)[..., None])[..., 0]
+                score += -0.5 * np.sum(z**2) - np.sum(np.log(np.diagonal(L, axis1=1, axis2=2)))
+            scores.append(score)
+        chosen.append(int(candidates[int(np.argmax(scores))]))
+    return tuple(chosen)
+
+
+def fit_paper_k(train: np.ndarray, via_nodes) -> tuple[MCCB, tuple[int, ...]]:
+    """The paper's balance on an encoding whose GMM sizes were chosen on ``train`` alone."""
+    from mccb.balancing import scaling_factors
+    from mccb.model import Encoding, encode
+
+    model = MCCB(n_components=N_COMPONENTS, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
+    coords = model._coordinates()
+    Ks = select_components(train, coords)
+    parts = [encode(train, [c], K, 1e-6, 0) for c, K in zip(coords, Ks)]
+    model.encoding_ = Encoding(costs=tuple(p.costs[0] for p in parts), gmms=tuple(p.gmms[0] for p in parts))
+    model.beta_ = scaling_factors(model.encoding_.costs, train)
+    model._init_solvers()
+    nodes = _balancing_nodes(via_nodes, train.shape[1])
+    problem = BalanceProblem(train, nodes, model._equality, model.beta_, lambda d: None, int(model.alpha_resolution))
+    return model.with_weights(problem.result("paper").alpha / model.beta_), Ks
 
 
 def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
@@ -65,6 +122,11 @@ def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
     fitted = {m: base.with_weights(m) for m in FIXED}
     alphas = {}
     for v in variants:
+        if v == K_VARIANT:
+            fitted[v], Ks = fit_paper_k(train, via_nodes)
+            alphas[v] = np.asarray(fitted[v].alpha_)
+            alphas["components"] = np.asarray(Ks, dtype=float)
+            continue
         alpha = problem.result(v).alpha
         alphas[v] = alpha
         fitted[v] = base.with_weights(alpha / base.beta_)
@@ -122,7 +184,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--datasets", default=",".join(DATASETS))
     ap.add_argument("--protocols", default="train,loo")
-    ap.add_argument("--variants", default=",".join(VARIANTS), help="balances to run (default: all)")
+    ap.add_argument("--variants", default=",".join(VARIANTS),
+                    help=f"balances to run (default: all of the library's; {K_VARIANT!r} is study-only and slow)")
     args = ap.parse_args()
     datasets = [d for d in args.datasets.split(",") if d]
     protocols = [p for p in args.protocols.split(",") if p]
@@ -156,7 +219,7 @@ def main() -> int:
                 cells.append(f"{mark}{np.mean(v):.4g}{mark} / {np.median(v):.4g}")
             print(f"| {m} | " + " | ".join(cells) + " |")
 
-    times = fit_times(variants)
+    times = fit_times(tuple(v for v in variants if v != K_VARIANT))
     print("\nfit time on RAIL picking (6 x 100 x 3, via nodes 31, 64; median of 3, one BLAS thread):")
     for v, t in times.items():
         print(f"  {v:14s} {t:7.3f} s")

@@ -5,7 +5,9 @@ Prints, measured side by side in this run:
 * one equality-constrained reproduction (the banded KKT solve of
   ``MCCB.reproduce``) against the same QP solved by a fresh cvxpy problem per
   call (build + solve, as a user would without mccb); target: >= 100x faster;
-* ``fit`` with ``weights="auto"`` (GMMs, beta, the alpha search); target: < 1 s.
+* ``fit`` with the paper's balance (``weights="paper"``: GMMs, beta, the alpha
+  search) and with the default (``weights="auto"``, :data:`mccb.balancing.DEFAULT_BALANCE`);
+  target: < 1 s each. BLAS is pinned to one thread.
 
 Usage: ``python scripts/bench_core.py [--rail-dir DIR]``. Exits 1 if a target is missed.
 """
@@ -19,6 +21,7 @@ import time
 
 import cvxpy as cp
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 import mccb
 
@@ -51,7 +54,9 @@ def main() -> int:
     D = mccb.preprocess(raw, n_nodes=100)
     via_nodes = [31, 64]
 
-    fit_time, model = timed(lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes), 5)
+    threadpool_limits(1)
+    fit_time, model = timed(lambda: mccb.MCCB(weights="paper", random_state=0).fit(D, via_nodes=via_nodes), 5)
+    auto_time, auto = timed(lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes), 5)
     start, goal, via = D[0, 0], D[0, -1], {k: D[0, k] for k in via_nodes}
     model.reproduce(start, goal, via)  # warm caches
     kkt_time, X_kkt = timed(lambda: model.reproduce(start, goal, via), 200)
@@ -71,10 +76,13 @@ def main() -> int:
     print(f"  fresh cvxpy problem per call  : {cvx_time * 1e3:9.3f} ms  (median of 10)")
     print(f"  speed-up                      : {ratio:9.1f} x   (target >= 100 x); {cold_ratio:.1f} x with the factorisation")
     print(f"  max |KKT - cvxpy|             : {agree:9.2e} m")
-    print(f"  fit(weights='auto')           : {fit_time:9.3f} s   (median of 5, target < 1 s)")
+    print(f"  fit(weights='paper')          : {fit_time:9.3f} s   (median of 5, target < 1 s)")
     print(f"    alpha = {np.round(model.alpha_, 4).tolist()}, beta = {np.round(model.beta_, 4).tolist()}, "
           f"{model.alpha_search_.n_evaluations} evaluations")
-    ok = min(ratio, cold_ratio) >= 100 and fit_time < 1.0
+    print(f"  fit(weights='auto')           : {auto_time:9.3f} s   (median of 5, target < 1 s; "
+          f"balance {mccb.balancing.DEFAULT_BALANCE!r}, {auto_time / fit_time:.2f} x the paper's)")
+    print(f"    alpha = {np.round(auto.alpha_, 4).tolist()}, {auto.alpha_search_.n_evaluations} evaluations")
+    ok = min(ratio, cold_ratio) >= 100 and fit_time < 1.0 and auto_time < 1.0
     print("  targets:", "met" if ok else "MISSED")
     return 0 if ok else 1
 
