@@ -100,8 +100,10 @@ def test_every_balance_is_accepted_by_name_and_lands_on_the_simplex(synthetic_de
 
 
 def test_held_out_balance_needs_three_demonstrations(synthetic_demos):
-    with pytest.raises(InvalidInputError, match="at least 3 demonstrations"):
-        mccb.MCCB(weights="auto").fit(synthetic_demos[:2])
+    held_out = [b for b in BALANCES if b != "paper"]
+    for name in held_out:
+        with pytest.raises(InvalidInputError, match="at least 3 demonstrations"):
+            mccb.MCCB(weights=name).fit(synthetic_demos[:2])
     mccb.MCCB(weights="paper").fit(synthetic_demos[:2])  # the paper's balance does not
 
 
