@@ -410,7 +410,10 @@ PAPER_BALANCE = "paper"
 #: RAIL skills), no held-out objective above beat the paper's overall: each
 #: wins on some datasets (cv-log-w: pressing -16 %, picking -5 %) and loses
 #: on pushing by 20-45 %, where choosing alpha on N - 2 demonstrations
-#: misleads. So the default stays the paper's until one does.
+#: misleads. So the default stays the paper's until one does. (The study's
+#: "paper-k", GMM size per coordinate by held-out likelihood and then the
+#: paper's alpha, does better on LASA, pressing and pushing but worse on
+#: picking, and fits in seconds, not under one; it is not in the library.)
 DEFAULT_BALANCE = "paper"
 
 
