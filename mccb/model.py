@@ -20,23 +20,28 @@ from os import PathLike
 from typing import Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
-from mccb.balancing import BALANCES, AlphaSearchResult, BalanceProblem, balance, scaling_factors
-from mccb.constraints import Bounds, PointConstraints, ViaPoints
+from mccb.balancing import BALANCES, DEFAULT_BALANCE, AlphaSearchResult, BalanceProblem, balance, scaling_factors
+from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
-from mccb.solvers import ConvexSolver, EqualitySolver
+from mccb.solvers import BoundedSolver, EqualitySolver
+from mccb.threads import single_threaded
+from mccb.validation import check_positive_float, check_positive_int, check_via_nodes
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
-#: The paper's five approaches (Sec. IV) and the default balance. "paper" is the
-#: paper's MCCB (alpha of least training error, eqs. 17-21); "auto" is
-#: :data:`mccb.balancing.DEFAULT_BALANCE` (the best measured held out). Every
-#: other key of :data:`mccb.balancing.BALANCES` is accepted too (the variants
-#: measured by ``scripts/balance_study.py``).
-PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "paper", "auto")
+#: The paper's five approaches (Sec. IV). "mccb" is MCCB, w = alpha / beta (eqs. 17-21), with
+#: alpha chosen by :data:`mccb.balancing.DEFAULT_BALANCE` (the best measured held out; today the
+#: paper's least training error). ``"paper"`` names the paper's balance whatever the default, and
+#: every other key of :data:`mccb.balancing.BALANCES` is accepted too (the variants measured by
+#: ``scripts/balance_study.py``).
+PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "mccb")
+#: Other names accepted for a preset: "auto" is "mccb" (saved models and older code use it).
+PRESET_ALIASES = {"auto": "mccb"}
 
 
 @dataclass(frozen=True)
@@ -120,18 +125,21 @@ def check_demonstrations(D, who: str = "MCCB") -> np.ndarray:
     return arr
 
 
-class MCCB:
+class MCCB(BaseEstimator):
     """Multi-Coordinate Cost Balancing (Ravichandar et al., ICRA 2019).
+
+    A scikit-learn estimator: the arguments are stored as given and checked in
+    :meth:`fit`, so :func:`sklearn.base.clone`, ``get_params`` and
+    ``set_params`` work. It enforces start, goal, via points and bounds
+    (:attr:`enforces`, see :class:`mccb.methods.Reproducer`).
 
     Args:
         n_components: Gaussian components of each coordinate's GMM (paper: 5).
-        weights: ``"auto"`` (default): w = alpha / beta (eq. 17) with alpha
-            chosen by :data:`mccb.balancing.DEFAULT_BALANCE`, the balance
-            that measured best held out (today the paper's).
-            ``"paper"``: the paper's MCCB, alpha of least training error
-            (eqs. 19-21), whatever the default. Another balance of
-            :data:`mccb.balancing.BALANCES` (alpha objectives measured by
-            ``scripts/balance_study.py``), one of the
+        weights: ``"mccb"`` (alias ``"auto"``; MCCB: w = alpha / beta, eq. 17, alpha
+            chosen by :data:`mccb.balancing.DEFAULT_BALANCE`, today the paper's,
+            eqs. 19-21); ``"paper"``: the paper's balance by name, whatever the
+            default; another balance of :data:`mccb.balancing.BALANCES` (alpha
+            objectives measured by ``scripts/balance_study.py``); one of the
             baselines ``"cartesian"`` (1, 0, 0), ``"tangent"`` (0, 1, 0),
             ``"laplacian"`` (0, 0, 1), ``"uniform"`` (1/3 each, no beta
             scaling, as the paper defines it), or explicit non-negative weights
@@ -151,15 +159,18 @@ class MCCB:
         via_nodes_: Via nodes used during balancing.
         encoding_: The per-coordinate GMR encodings and costs.
         mean_: (T, n) the Cartesian GMR mean.
-        alpha_search_: Details of the alpha search (balances only, e.g. ``"auto"``).
-        balance_: The balance that chose alpha (``"auto"``, ``"paper"``, ...),
-            None for fixed weights.
+        alpha_search_: Details of the alpha search (balances only, e.g. ``"mccb"``).
+        balance_: The balance that chose alpha (``"paper"``, ``"cv"``, ...), None for
+            fixed weights.
     """
+
+    #: Constraints met exactly by :meth:`reproduce` (see :mod:`mccb.methods`).
+    enforces = frozenset({"start", "goal", "via", "bounds"})
 
     def __init__(
         self,
         n_components: int = 5,
-        weights: str | Sequence[float] = "auto",
+        weights: str | Sequence[float] = "mccb",
         reg_covar: float = 1e-6,
         alpha_resolution: int = 20,
         random_state: int | None = 0,
@@ -177,14 +188,9 @@ class MCCB:
         return tuple(DEFAULT_COORDINATES if self.coordinates is None else self.coordinates)
 
     def _check_params(self, n_coords: int) -> None:
-        if isinstance(self.n_components, (bool, np.bool_)) or int(self.n_components) != self.n_components:
-            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components!r}")
-        if self.n_components < 1:
-            raise InvalidInputError(f"n_components must be a positive integer, got {self.n_components!r}")
-        if int(self.alpha_resolution) != self.alpha_resolution or self.alpha_resolution < 1:
-            raise InvalidInputError(f"alpha_resolution must be a positive integer, got {self.alpha_resolution!r}")
-        if not (np.isfinite(self.reg_covar) and self.reg_covar > 0):
-            raise InvalidInputError(f"reg_covar must be positive, got {self.reg_covar!r}")
+        check_positive_int(self.n_components, "n_components")
+        check_positive_int(self.alpha_resolution, "alpha_resolution")
+        check_positive_float(self.reg_covar, "reg_covar")
         _preset_weights(self.weights, self._coordinates(), None)
 
     def fit(self, D, via_nodes: Sequence[int] | None = None) -> "MCCB":
@@ -199,7 +205,15 @@ class MCCB:
 
         Returns:
             self
+
+        Numerical libraries run on one thread meanwhile (:func:`mccb.threads.single_threaded`),
+        so the fit's time does not depend on the machine's load and its result not on the
+        thread count.
         """
+        with single_threaded():
+            return self._fit(D, via_nodes)
+
+    def _fit(self, D, via_nodes: Sequence[int] | None) -> "MCCB":
         coords = self._coordinates()
         self._check_params(len(coords))
         D = check_demonstrations(D)
@@ -216,10 +230,10 @@ class MCCB:
         self.beta_ = scaling_factors(self.encoding_.costs, D)
         self._init_solvers()
         preset = _preset_weights(self.weights, coords, self.beta_)
-        if preset is None:  # a balance by name: "auto", "paper", ...
+        if preset is None:  # a balance by name: "mccb", "paper", ...
             problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords),
                                      int(self.alpha_resolution))
-            result = balance(str(self.weights), problem)
+            result = balance(_balance_name(self.weights), problem)
             self.alpha_search_: AlphaSearchResult | None = result
             self.balance_: str | None = _balance_name(str(self.weights))
             self.alpha_ = result.alpha
@@ -239,14 +253,14 @@ class MCCB:
 
     def _init_solvers(self) -> None:
         self._equality = EqualitySolver(self.encoding_.costs)
-        self._convex: dict[bytes, ConvexSolver] = {}
+        self._convex: dict[bytes, BoundedSolver] = {}
 
     def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
         """A copy of this fitted model with other weights, sharing its encoding.
 
-        A balance (``"auto"``, ``"paper"``, ...) needs the demonstrations, so it
+        A balance (``"mccb"``, ``"paper"``, ...) needs the demonstrations, so it
         is only accepted if this model was fitted with that same balance.
-        Handy for comparing the fixed weightings on one fit.
+        Handy for comparing the paper's five approaches on one fit.
         """
         self._check_fitted()
         other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
@@ -305,11 +319,14 @@ class MCCB:
 
         Returns:
             (T, n) reproduction. With equality constraints only it is the exact
-            KKT solution; with bounds, cvxpy's (Clarabel) to solver tolerance.
+            KKT solution; with bounds, :class:`~mccb.solvers.BoundedSolver`'s,
+            feasible to 1e-9 m and certified within a relative 1e-9 of the
+            optimal objective (``model.last_solve_report`` says by how much).
 
         Raises:
             InvalidInputError: bad points or bounds.
             InfeasibleProblemError: no trajectory meets the constraints.
+            SolverError: the bounded problem was not solved to tolerance.
         """
         self._check_fitted()
         points = self.constraints(start, goal, via)
@@ -318,8 +335,40 @@ class MCCB:
             return self._equality.solve(self.weights_, points.nodes, points.values)
         key = np.asarray(self.weights_, dtype=float).tobytes()
         if key not in self._convex:
-            self._convex[key] = ConvexSolver(self.encoding_.costs, self.weights_)
-        return self._convex[key].solve(points, bounds)
+            self._convex[key] = BoundedSolver(self.encoding_.costs, self.weights_)
+        solver = self._convex[key]
+        with single_threaded():
+            X = solver.solve(points, bounds)
+        self.last_solve_report = solver.last_report
+        return X
+
+    def reproduce_batch(self, starts, goals, via=None) -> np.ndarray:
+        """Many reproductions with the same via nodes, sharing one factorisation.
+
+        Equal to ``np.stack([self.reproduce(s, g, v) for ...])`` to rounding
+        (1e-13 m on RAIL picking; equality constraints only), but the banded
+        KKT matrix is factorised once. The solution is affine in the fixed
+        points, :math:`x = x_0 + Z v`; past twice as many trajectories as fixed
+        entries, Z is formed once (one solve per fixed entry) and the batch is
+        one matrix product: about 2 us per trajectory at 100 nodes.
+
+        Args:
+            starts, goals: (B, n) positions of node 0 and node T-1.
+            via: ``{node: points}`` with points (B, n) (or (n,) shared by all),
+                or a sequence of B mappings ``{node: point}`` with the same nodes.
+
+        Returns:
+            (B, T, n) reproductions.
+
+        Raises:
+            InvalidInputError: bad shapes or points, mappings with different nodes.
+        """
+        self._check_fitted()
+        nodes, values = batch_points(starts, goals, via, self.n_nodes_, self.n_dims_)
+        if len(values) == 0:
+            return np.zeros((0, self.n_nodes_, self.n_dims_))
+        with single_threaded():
+            return self._equality.solve(self.weights_, nodes, values)
 
     def cost(self, X) -> np.ndarray:
         """The per-coordinate costs (J_C, J_G, J_L) of a (T, n) trajectory."""
@@ -330,19 +379,58 @@ class MCCB:
         return np.array([c.value(X) for c in self.encoding_.costs])
 
     # ------------------------------------------------------------- persistence
-    def save(self, path: str | PathLike) -> None:
-        """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""
-        from mccb.persistence import save_model
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fitted model as a plain dict of arrays (see :mod:`mccb.persistence` for the keys).
+
+        Custom coordinates are saved by their operator at this model's T (CSR
+        data, indices, indptr, shape); :meth:`from_arrays` restores them as
+        fixed-size coordinates.
+        """
+        from mccb.persistence import model_to_arrays
 
         self._check_fitted()
-        save_model(self, path)
+        return model_to_arrays(self.get_params(deep=False), self._fitted_state())
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], source: str = "arrays") -> "MCCB":
+        """Rebuild a model from :meth:`to_arrays`; every field is validated.
+
+        Raises:
+            ModelFileError: a field is missing, of the wrong shape, not finite,
+                a covariance not positive definite or a via node out of range
+                (the message names the field and ``source``).
+        """
+        from mccb.persistence import arrays_to_model
+
+        params, state = arrays_to_model(arrays, source)
+        model = cls(**params)
+        model._set_fitted_state(state)
+        return model
+
+    def _fitted_state(self) -> dict:
+        return {"costs": self.encoding_.costs, "gmms": self.encoding_.gmms, "weights_": self.weights_, "alpha_": self.alpha_, "beta_": self.beta_,
+                "via_nodes_": self.via_nodes_, "n_nodes_": self.n_nodes_, "n_dims_": self.n_dims_}
+
+    def _set_fitted_state(self, state: dict) -> None:
+        self.encoding_ = Encoding(costs=tuple(state["costs"]), gmms=tuple(state["gmms"]))
+        self.n_nodes_, self.n_dims_ = state["n_nodes_"], state["n_dims_"]
+        self.weights_, self.alpha_, self.beta_ = state["weights_"], state["alpha_"], state["beta_"]
+        self.via_nodes_ = state["via_nodes_"]
+        self.alpha_search_ = None
+        self._init_solvers()
+
+    def save(self, path: str | PathLike) -> None:
+        """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""
+        from mccb.persistence import save_arrays
+
+        save_arrays(self.to_arrays(), path)
 
     @classmethod
     def load(cls, path: str | PathLike) -> "MCCB":
-        """Load a model saved by :meth:`save`."""
-        from mccb.persistence import load_model
+        """Load a model saved by :meth:`save`, validating every field (:meth:`from_arrays`)."""
+        from mccb.persistence import load_arrays
 
-        return load_model(path)
+        return cls.from_arrays(load_arrays(path), str(path))
 
     def __repr__(self) -> str:
         w = self.weights if isinstance(self.weights, str) else list(np.asarray(self.weights, dtype=float))
@@ -350,20 +438,17 @@ class MCCB:
 
 
 def _balance_name(weights) -> str | None:
-    """The balance a weights value names ("auto", "paper", ...), None for anything else."""
+    """The balance a weights value names (``"mccb"``/``"auto"``: the default balance; ``"paper"``,
+    ``"cv"``, ...), None for anything else."""
     if not isinstance(weights, str):
         return None
-    return weights if weights == "auto" or weights in BALANCES else None
+    if PRESET_ALIASES.get(weights, weights) == "mccb":
+        return DEFAULT_BALANCE
+    return weights if weights in BALANCES else None
 
 
 def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
-    nodes = {0, T - 1}
-    for v in [] if via_nodes is None else via_nodes:
-        if isinstance(v, (bool, np.bool_)) or int(v) != v:
-            raise InvalidInputError(f"via nodes must be integer indices, got {v!r}")
-        if not 0 <= int(v) <= T - 1:
-            raise InvalidInputError(f"via node {v} is outside [0, {T - 1}]")
-        nodes.add(int(v))
+    nodes = {0, T - 1, *check_via_nodes(via_nodes, T)}
     return np.array(sorted(nodes), dtype=int)
 
 
@@ -372,7 +457,7 @@ def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | No
     names = [c.name for c in coords]
     C = len(coords)
     if isinstance(weights, str):
-        if weights == "auto" or weights in BALANCES:
+        if PRESET_ALIASES.get(weights, weights) == "mccb" or weights in BALANCES:
             return None
         if weights == "uniform":
             return np.full(C, 1.0 / C)

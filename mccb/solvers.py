@@ -19,16 +19,17 @@ symmetric positive definite whenever the problem has a unique solution, so a
 banded Cholesky (LAPACK ``pbsv``) solves it in :math:`O(T n^3)`: linear in T.
 Many right-hand sides (one per demonstration) share one factorisation.
 
-**With inequalities** (:class:`ConvexSolver`): cvxpy with Clarabel, on
-:math:`\\sum_c w_c \\lVert M_c x - m_c \\rVert^2` (see :mod:`mccb.objective`). The
-problem is built once per constraint *structure* (which nodes are fixed,
-which bounds are finite, whether a step bound is present) with every value a
-``cp.Parameter``, and cached, so repeated solves do not recompile.
+**With inequalities** (:class:`BoundedSolver`): a primal-dual interior-point
+method whose Newton systems keep the same band, so each iteration is one
+banded Cholesky, and which returns only solutions certified optimal to a
+stated tolerance (a Lagrange-dual lower bound) or raises.
+:class:`ConvexSolver` (cvxpy with Clarabel) is the independent reference.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -37,10 +38,10 @@ from scipy.linalg.lapack import dpbtrf as _pbtrf
 from scipy.linalg.lapack import dpbtrs as _pbtrs
 
 from mccb.constraints import Bounds, PointConstraints
-from mccb.exceptions import InfeasibleProblemError
+from mccb.exceptions import InfeasibleProblemError, SolverError
 from mccb.objective import CoordinateCost
 
-__all__ = ["EqualitySolver", "ConvexSolver", "lower_band"]
+__all__ = ["EqualitySolver", "BoundedSolver", "SolveReport", "ConvexSolver", "lower_band"]
 
 
 def lower_band(H: sp.spmatrix, bandwidth: int) -> np.ndarray:
@@ -81,9 +82,8 @@ class EqualitySolver:
         self.bandwidth = self._bandwidth()
         self._bands = np.stack([lower_band(c.H, self.bandwidth) for c in self.costs])  # (C, bw+1, nT)
         N = self.n_nodes * self.n_dims
-        # Row j + i of band entry ab[i, j]; indexes a fixed-node mask padded by the bandwidth.
-        self._partner = np.arange(N)[None, :] + np.arange(self.bandwidth + 1)[:, None]
         self._g = np.stack([c.g for c in self.costs])  # (C, nT)
+        self._patterns: dict = {}
 
     def _bandwidth(self) -> int:
         bw = 0
@@ -93,18 +93,38 @@ class EqualitySolver:
                 bw = max(bw, int(np.max(np.abs(C.row - C.col))))
         return bw
 
-    def _columns(self, ab: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """Dense columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``."""
+    def _columns(self, ab: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Non-zeros of the columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``.
+
+        Returns (rows, columns, values): ``H[rows[i], idx[columns[i]]] = values[i]``.
+        """
         N, bw = ab.shape[1], self.bandwidth
         offsets = np.arange(-bw, bw + 1)[:, None]  # row - column
         rows = idx[None, :] + offsets  # (2 bw + 1, k)
         ok = (rows >= 0) & (rows < N)
         # H[c + o, c] = ab[o, c] below the diagonal and ab[-o, c + o] above it.
         band_col = np.where(offsets >= 0, idx[None, :], rows)
-        out = np.zeros((N, len(idx)))
         cols = np.broadcast_to(np.arange(len(idx)), rows.shape)
-        out[rows[ok], cols[ok]] = ab[np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]
-        return out
+        vals = ab[np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]
+        return rows[ok], cols[ok], vals
+
+    def _pattern(self, nodes: np.ndarray) -> tuple:
+        """Fixed entries of these nodes and the band entries that couple to them (cached)."""
+        key = nodes.tobytes()
+        if key not in self._patterns:
+            n, N, bw = self.n_dims, self.n_nodes * self.n_dims, self.bandwidth
+            fixed_idx = (nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
+            fixed = np.zeros(N, dtype=bool)
+            fixed[fixed_idx] = True
+            i = np.arange(bw + 1)[:, None]
+            cols = np.concatenate([np.broadcast_to(fixed_idx, (bw + 1, len(fixed_idx))), fixed_idx[None, :] - i],
+                                  axis=None)
+            offs = np.concatenate([np.broadcast_to(i, (bw + 1, len(fixed_idx)))] * 2, axis=None)
+            ok = (cols >= 0) & (cols + offs < N)  # ab[i, j] couples rows j + i and j
+            self._patterns[key] = (fixed_idx, fixed, np.unique(offs[ok] * N + cols[ok]))
+            while len(self._patterns) > 4 * self.cache_size:
+                self._patterns.pop(next(iter(self._patterns)))
+        return self._patterns[key]
 
     def _prepare(self, weights: np.ndarray, nodes: np.ndarray) -> tuple:
         """Factorise the reduced system for these weights and fixed nodes."""
@@ -112,17 +132,12 @@ class EqualitySolver:
         if key in self._factors:
             self._factors.move_to_end(key)
             return self._factors[key]
-        n, N = self.n_dims, self.n_nodes * self.n_dims
         ab = (weights @ self._bands.reshape(len(weights), -1)).reshape(self._bands.shape[1:])
-        fixed = np.zeros(N + self.bandwidth, dtype=bool)
-        fixed_idx = (nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
-        fixed[fixed_idx] = True
+        fixed_idx, fixed, zero_flat = self._pattern(nodes)
         columns = self._columns(ab, fixed_idx)  # H_{:,C}, read off the band before it is modified
-        columns[fixed_idx] = 0.0
         d = float(np.mean(ab[0])) or 1.0
-        ab[fixed[:N][None, :] | fixed[self._partner]] = 0.0  # ab[i, j] couples rows j + i and j
-        fixed = fixed[:N]
-        ab[0, fixed] = d
+        ab.reshape(-1)[zero_flat] = 0.0
+        ab[0, fixed_idx] = d
         factor, info = _pbtrf(ab, lower=1)  # LAPACK banded Cholesky
         if info != 0:
             raise InfeasibleProblemError(
@@ -158,9 +173,30 @@ class EqualitySolver:
         values = np.asarray(values, dtype=float)
         single = values.ndim == 2
         V = (values[None] if single else values).reshape(-1 if values.ndim == 3 else 1, len(nodes) * self.n_dims).T
-        factor, columns, rhs0, fixed_idx, d = self._prepare(weights, nodes)
-        rhs = rhs0[:, None] - columns @ V
-        rhs[fixed_idx] = d * V
+        entry = self._prepare(weights, nodes)
+        factor, columns, rhs0, fixed_idx, d = entry[:5]
+        if V.shape[1] > 2 * len(fixed_idx):
+            # many right-hand sides: x = x0 + Z v is affine in the fixed values; Z costs
+            # len(fixed_idx) solves once, then the batch is one matrix product
+            if len(entry) == 5:
+                rows, cols, vals = columns
+                unit = np.zeros((len(rhs0), len(fixed_idx)))
+                np.subtract.at(unit, (rows, cols), vals)
+                unit[fixed_idx] = 0.0
+                unit[fixed_idx, np.arange(len(fixed_idx))] = d
+                base = rhs0.copy()
+                Z, info = _pbtrs(factor, np.column_stack([base, unit]), lower=1)
+                entry = entry + (Z[:, 0].copy(), np.ascontiguousarray(Z[:, 1:]))
+                self._factors[(weights.tobytes(), nodes.tobytes())] = entry
+            x0, Z = entry[5], entry[6]
+            X = (Z @ V).T
+            X += x0
+            X = X.reshape(-1, self.n_nodes, self.n_dims)
+            return X[0] if single else X
+        rows, cols, vals = columns
+        rhs = np.repeat(rhs0[:, None], V.shape[1], axis=1)
+        np.subtract.at(rhs, rows, vals[:, None] * V[cols])  # - H_{:,C} v, only near the fixed entries
+        rhs[fixed_idx] = d * V  # (the columns' rows at fixed entries are overwritten here)
         x, info = _pbtrs(factor, rhs, lower=1)
         if info != 0:  # pragma: no cover - only on an invalid argument
             raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
@@ -169,7 +205,12 @@ class EqualitySolver:
 
 
 class ConvexSolver:
-    """cvxpy solver for reproductions with inequality constraints.
+    """cvxpy solver for reproductions with inequality constraints (the reference).
+
+    :meth:`MCCB.reproduce` uses :class:`BoundedSolver`; this one is kept as an
+    independent implementation for the tests and the benchmark. It accepts only
+    Clarabel's status ``optimal``: at 3,000 nodes and more Clarabel returns
+    ``optimal_inaccurate`` on the RAIL skills, with a wrong objective.
 
     Args:
         costs: The coordinate costs.
@@ -272,9 +313,400 @@ class ConvexSolver:
             problem.solve(**self.solver_options)
         except Exception as exc:  # cvxpy raises SolverError and friends
             raise InfeasibleProblemError(f"the convex solver failed: {exc}") from exc
-        if problem.status not in ("optimal", "optimal_inaccurate") or x.value is None:
+        if problem.status == "optimal_inaccurate":
+            raise SolverError(
+                "cvxpy/Clarabel returned 'optimal_inaccurate': the solution is not optimal to tolerance "
+                "(use BoundedSolver, which MCCB.reproduce does)"
+            )
+        if problem.status != "optimal" or x.value is None:
             raise InfeasibleProblemError(
                 f"no reproduction satisfies the constraints (solver status: {problem.status}); "
                 "relax the bounds or max_step, or move the start, goal or via points"
             )
         return np.asarray(x.value).reshape(self.n_nodes, self.n_dims)
+
+
+@dataclass(frozen=True)
+class SolveReport:
+    """How well a :class:`BoundedSolver` solution meets its optimality conditions.
+
+    All in the problem's own units: metres for the bounds, the objective
+    :math:`J = \\sum_c w_c J_c` of eq. (12) for the gap.
+
+    Attributes:
+        iterations: Interior-point iterations.
+        objective: :math:`J(X)` of the returned trajectory.
+        lower_bound: A certified lower bound on the optimum (Lagrange dual value).
+        relative_gap: ``(objective - lower_bound) / objective``, which bounds how
+            far the objective is above the optimum.
+        max_violation: Largest violation of a bound (metres) or of ``max_step``
+            (metres of step length).
+        stationarity: Largest entry of the scaled Lagrangian gradient.
+        rounding_floor: The double-precision floor of J relative to J (see
+            :meth:`BoundedSolver._floor`); the gap is accepted below
+            ``gap_tol + rounding_floor``.
+    """
+
+    iterations: int
+    objective: float
+    lower_bound: float
+    relative_gap: float
+    max_violation: float
+    stationarity: float
+    rounding_floor: float = 0.0
+
+
+class BoundedSolver:
+    """Exact-to-tolerance solver of eqs. (12)-(13) with bounds and a step bound.
+
+    Minimises :math:`f_0(x) = x^\\top H x - 2 g^\\top x` (the objective of
+    eq. 12 less a constant) subject to the fixed nodes, the box
+    :math:`l \\le x \\le u` and the step constraints
+    :math:`\\lVert x_{t+1} - x_t \\rVert^2 \\le s_{\\max}^2`, all convex, by a
+    primal-dual interior-point method with Mehrotra's predictor-corrector
+    (Nocedal & Wright, 2006, Sec. 19.3; Boyd & Vandenberghe, 2004, Sec. 11.7).
+    With slacks :math:`s > 0` and multipliers :math:`\\lambda > 0` for the
+    constraints :math:`f_i(x) \\le 0`, each iteration solves the Newton system
+    reduced to
+
+    .. math:: \\Big(\\nabla^2 f_0 + \\sum_i \\lambda_i \\nabla^2 f_i
+              + J^\\top \\operatorname{diag}(\\lambda / s)\\, J\\Big)\\, \\Delta x = r,
+
+    whose matrix keeps the band of H (a step constraint couples only nodes t
+    and t+1), so it is factorised by banded Cholesky like
+    :class:`EqualitySolver`: :math:`O(T n^3)` per iteration, linear in T. The
+    fixed entries are eliminated as there.
+
+    **Stated tolerance.** A solution is returned only if every bound holds to
+    ``feas_tol`` metres (and every step to ``feas_tol`` metres of length) and
+    the duality gap certifies ``J(x) - J* <= gap_tol * J(x)`` (plus the
+    double-precision floor of J, :meth:`_floor`, negligible unless a coordinate
+    has a near-zero covariance): the lower bound is
+    the Lagrange dual function :math:`\\min_x L(x, \\lambda)` at the final
+    multipliers, computed exactly by one more banded solve. Otherwise the
+    solver raises :class:`InfeasibleProblemError` (the constraints cannot be
+    met; the message names the worst one) or :class:`SolverError`.
+
+    Args:
+        costs: The coordinate costs.
+        weights: (C,) weights, fixed for this solver.
+        feas_tol: Largest violation of a bound or step accepted, in metres.
+        gap_tol: Largest certified relative sub-optimality accepted.
+        max_iter: Most interior-point iterations.
+
+    Attributes:
+        last_report: :class:`SolveReport` of the latest solve.
+        n_compiled: Constraint structures prepared (index sets built) so far.
+    """
+
+    def __init__(
+        self,
+        costs: Sequence[CoordinateCost],
+        weights: np.ndarray,
+        feas_tol: float = 1e-9,
+        gap_tol: float = 1e-9,
+        max_iter: int = 100,
+        cache_size: int = 16,
+    ) -> None:
+        self.costs = tuple(costs)
+        self.weights = np.asarray(weights, dtype=float)
+        self.n_nodes = self.costs[0].n_nodes
+        self.n_dims = self.costs[0].n_dims
+        self.feas_tol, self.gap_tol, self.max_iter = float(feas_tol), float(gap_tol), int(max_iter)
+        self.cache_size = cache_size
+        T, n = self.n_nodes, self.n_dims
+        H = sum(w * c.H for w, c in zip(self.weights, self.costs)).tocsr()
+        bw_h = int(np.max(np.abs(H.tocoo().row - H.tocoo().col))) if H.nnz else 0
+        self.bandwidth = max(bw_h, 2 * n - 1)
+        # scale the objective so that its Hessian has a unit mean diagonal (conditioning only)
+        self._sigma = 1.0 / max(float(np.mean(H.diagonal())), 1e-300)
+        self._H = H
+        self._H_diag = H.diagonal()
+        self._band_f0 = 2.0 * self._sigma * lower_band(H, self.bandwidth)
+        self._g = sum(w * c.g for w, c in zip(self.weights, self.costs))
+        self._const = float(sum(w * (c.m @ c.m) for w, c in zip(self.weights, self.costs)))
+        # flat positions in band storage of the step blocks: diagonal blocks (p >= q) and the
+        # block below the diagonal (node t+1 against node t), for nodes t = 0 .. T-1
+        N = T * n
+        p, q = np.tril_indices(n)
+        self._diag_pq = (p, q)
+        self._diag_flat = ((p - q)[None, :] * N + np.arange(T)[:, None] * n + q[None, :])  # (T, n(n+1)/2)
+        P, Q = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+        self._off_pq = (P.ravel(), Q.ravel())
+        self._off_flat = ((n + P - Q).ravel()[None, :] * N + np.arange(T)[:, None] * n + Q.ravel()[None, :])
+        self._structures: OrderedDict = OrderedDict()
+        self.n_compiled = 0
+        self.last_report: SolveReport | None = None
+
+    # ----------------------------------------------------------- structure
+    def _structure(self, points: PointConstraints, bounds: Bounds) -> dict:
+        """Index sets of one constraint structure (cached)."""
+        T, n = self.n_nodes, self.n_dims
+        lo, hi = bounds.lower.reshape(-1), bounds.upper.reshape(-1)
+        fixed = np.zeros(T * n, dtype=bool)
+        fixed[(points.nodes[:, None] * n + np.arange(n)).reshape(-1)] = True
+        fixed |= lo == hi  # a free entry with equal bounds is fixed too
+        key = (fixed.tobytes(), np.isfinite(lo).tobytes(), np.isfinite(hi).tobytes(), bounds.max_step is not None)
+        if key in self._structures:
+            self._structures.move_to_end(key)
+            return self._structures[key]
+        N, bw = T * n, self.bandwidth
+        fixed_idx = np.flatnonzero(fixed)
+        # band entries ab[i, j] that couple a fixed entry (row j + i or column j)
+        i = np.arange(bw + 1)[:, None]
+        cols = np.concatenate([np.broadcast_to(fixed_idx, (bw + 1, len(fixed_idx))), fixed_idx[None, :] - i], axis=None)
+        offs = np.concatenate([np.broadcast_to(i, (bw + 1, len(fixed_idx))), np.broadcast_to(i, (bw + 1, len(fixed_idx)))], axis=None)
+        ok = (cols >= 0) & (cols + offs < N)
+        zero_flat = np.unique(offs[ok] * N + cols[ok])
+        node_fixed = fixed.reshape(T, n).all(axis=1)
+        steps = np.flatnonzero(~(node_fixed[:-1] & node_fixed[1:])) if bounds.max_step is not None else np.zeros(0, int)
+        s = dict(
+            fixed=fixed,
+            fixed_idx=fixed_idx,
+            zero_flat=zero_flat,
+            up_idx=np.flatnonzero(np.isfinite(hi) & ~fixed),
+            lo_idx=np.flatnonzero(np.isfinite(lo) & ~fixed),
+            steps=steps,
+        )
+        self._structures[key] = s
+        self.n_compiled += 1
+        while len(self._structures) > self.cache_size:
+            self._structures.popitem(last=False)
+        return s
+
+    # ------------------------------------------------------------- algebra
+    def _factor(self, ab: np.ndarray, st: dict) -> np.ndarray:
+        ab.reshape(-1)[st["zero_flat"]] = 0.0
+        ab[0, st["fixed_idx"]] = 1.0
+        factor, info = _pbtrf(ab, lower=1)
+        if info != 0:
+            raise InfeasibleProblemError(
+                f"the reproduction problem has no unique solution with weights {self.weights.tolist()}: "
+                "give a positive weight to a coordinate that the constraints determine"
+            )
+        return factor
+
+    def _solve(self, factor: np.ndarray, rhs: np.ndarray, st: dict) -> np.ndarray:
+        rhs = rhs.copy()
+        rhs[st["fixed"]] = 0.0
+        x, info = _pbtrs(factor, rhs, lower=1)
+        if info != 0:  # pragma: no cover - only on an invalid argument
+            raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
+        return x
+
+    def _add_steps(self, ab: np.ndarray, steps: np.ndarray, A: np.ndarray) -> None:
+        """Add the blocks [[A, -A], [-A, A]] of nodes (t, t+1) for each step t to the band."""
+        n, T = self.n_dims, self.n_nodes
+        if len(steps) == T - 1:  # every step: strided slices of the band rows
+            Ad = np.zeros((T, n, n))
+            Ad[:-1] += A
+            Ad[1:] += A
+            for p in range(n):
+                for q in range(p + 1):
+                    ab[p - q, q::n] += Ad[:, p, q]
+                for q in range(n):
+                    ab[n + p - q, q::n][: T - 1] -= A[:, p, q]
+            return
+        flat = ab.reshape(-1)
+        p, q = self._diag_pq
+        flat[self._diag_flat[steps]] += A[:, p, q]
+        flat[self._diag_flat[steps + 1]] += A[:, p, q]
+        P, Q = self._off_pq
+        flat[self._off_flat[steps]] -= A[:, P, Q]
+
+    # --------------------------------------------------------------- solve
+    def solve(self, points: PointConstraints, bounds: Bounds) -> np.ndarray:
+        """Minimiser under fixed points and bounds, shape (T, n).
+
+        Raises:
+            InfeasibleProblemError: the constraints cannot all be met (the
+                message names the one violated most at the last iterate).
+            SolverError: the tolerance was not reached in ``max_iter`` iterations.
+        """
+        bounds.check_points(points)
+        st = self._structure(points, bounds)
+        T, n = self.n_nodes, self.n_dims
+        N = T * n
+        lo, hi = bounds.lower.reshape(-1), bounds.upper.reshape(-1)
+        up_idx, lo_idx, steps, fixed = st["up_idx"], st["lo_idx"], st["steps"], st["fixed"]
+        x = np.zeros(N)
+        x[(points.nodes[:, None] * n + np.arange(n)).reshape(-1)] = points.values.reshape(-1)
+        eq = fixed & (lo == hi)
+        x[eq] = lo[eq]
+        sig, H, g = self._sigma, self._H, self._g
+
+        def grad_f0(x):
+            return 2.0 * sig * (H @ x - g)
+
+        # start: the minimiser without inequalities (one Newton step, f0 is quadratic)
+        f0_factor = self._factor(self._band_f0.copy(), st)
+        x = x - self._solve(f0_factor, grad_f0(x), st)
+        n_up, n_lo, n_st = len(up_idx), len(lo_idx), len(steps)
+        m = n_up + n_lo + n_st
+        if m == 0:
+            self.last_report = SolveReport(0, self._objective(x), self._objective(x), 0.0, 0.0, 0.0)
+            return x.reshape(T, n)
+        # constraint scaling: lengths by L (box), squared steps by rho^2
+        span = np.ptp(self.costs[0].mean, axis=0) if self.costs[0].mean.shape[1] == n else np.ones(n)
+        L = max(float(np.max(span)), 1e-9)
+        rho = bounds.max_step if bounds.max_step is not None else 1.0
+
+        all_steps = n_st == T - 1
+        eye = np.eye(n)[None]
+        J0 = self._objective(x)  # the optimum without inequalities: a lower bound on J*
+
+        def diff(x):
+            Xn = x.reshape(T, n)
+            return Xn[1:] - Xn[:-1] if all_steps else Xn[steps + 1] - Xn[steps]
+
+        def constraints(x):
+            f = np.empty(m)
+            f[:n_up] = (x[up_idx] - hi[up_idx]) / L
+            f[n_up : n_up + n_lo] = (lo[lo_idx] - x[lo_idx]) / L
+            d = diff(x)
+            f[n_up + n_lo :] = np.einsum("ti,ti->t", d, d) / rho**2 - 1.0
+            return f, d
+
+        def jt(v, d):
+            """J^T v (N,), J the constraint Jacobian."""
+            out = np.zeros(N)
+            out[up_idx] += v[:n_up] / L
+            out[lo_idx] -= v[n_up : n_up + n_lo] / L
+            if n_st:
+                G = (2.0 / rho**2) * v[n_up + n_lo :, None] * d
+                o = out.reshape(T, n)
+                if all_steps:
+                    o[:-1] -= G
+                    o[1:] += G
+                else:  # distinct indices: no repeated updates
+                    o[steps] -= G
+                    o[steps + 1] += G
+            return out
+
+        def jv(dx, d):
+            """J dx (m,)."""
+            out = np.empty(m)
+            out[:n_up] = dx[up_idx] / L
+            out[n_up : n_up + n_lo] = -dx[lo_idx] / L
+            out[n_up + n_lo :] = (2.0 / rho**2) * np.einsum("ti,ti->t", d, diff(dx))
+            return out
+
+        def hessian(lam, w, d, rank_one=True):
+            """Band of grad^2 f0 + sum lam_i grad^2 f_i (+ J^T diag(w) J)."""
+            ab = self._band_f0.copy()
+            if rank_one:
+                ab[0, up_idx] += w[:n_up] / L**2  # distinct indices
+                ab[0, lo_idx] += w[n_up : n_up + n_lo] / L**2
+            if n_st:
+                ls = lam[n_up + n_lo :]
+                A = (2.0 / rho**2) * ls[:, None, None] * eye
+                if rank_one:
+                    A = A + (4.0 / rho**4) * w[n_up + n_lo :, None, None] * d[:, :, None] * d[:, None, :]
+                self._add_steps(ab, steps, A)
+            return ab
+
+        f, d = constraints(x)
+        # slacks and multipliers start small (the constraints are scaled to O(1)): fewest
+        # iterations on the RAIL skills at 100 to 10,000 nodes among 1, 0.1, 1e-2, 1e-3, 1e-4
+        s = np.maximum(-f, 1e-2)
+        lam = np.full(m, 1e-2)
+        tau = 0.995  # fraction of the step to the boundary
+        args = (st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds)
+        for it in range(1, self.max_iter + 1):
+            r_d = grad_f0(x) + jt(lam, d)
+            r_d[fixed] = 0.0
+            r_p = f + s
+            mu = float(s @ lam) / m
+            viol = max(float(np.max(f[: n_up + n_lo], initial=-np.inf)) * L,
+                       float(np.max(np.sqrt(np.maximum(f[n_up + n_lo :] + 1.0, 0.0)) - 1.0, initial=-np.inf)) * rho)
+            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * J0 + self._floor(x):
+                out = self._certify(x, lam, f, d, it - 1, *args, final=False)
+                if out is not None:
+                    return out
+            factor = self._factor(hessian(lam, lam / s, d), st)
+
+            def direction(r_c):
+                dx = self._solve(factor, -r_d + jt((r_c - lam * r_p) / s, d), st)
+                ds = -r_p - jv(dx, d)
+                dl = (-r_c - lam * ds) / s
+                return dx, ds, dl
+
+            def max_step(v, dv):
+                neg = dv < 0
+                return min(1.0, float(np.min(-v[neg] / dv[neg]))) if np.any(neg) else 1.0
+
+            dx, ds, dl = direction(s * lam)  # predictor (affine scaling)
+            a = min(max_step(s, ds), max_step(lam, dl))
+            mu_aff = float((s + a * ds) @ (lam + a * dl)) / m
+            sigma_c = (mu_aff / mu) ** 3 if mu > 0 else 0.0
+            dx, ds, dl = direction(s * lam + ds * dl - sigma_c * mu)  # corrector
+            a = min(1.0, tau * min(max_step(s, ds), max_step(lam, dl)))
+            x, s, lam = x + a * dx, s + a * ds, lam + a * dl
+            f, d = constraints(x)
+            s = np.maximum(s, 1e-300)
+            if not np.all(np.isfinite(x)) or np.max(lam) > 1e14:
+                break
+        return self._certify(x, lam, f, d, it, *args, final=True)
+
+    def _floor(self, x: np.ndarray) -> float:
+        """Double-precision floor of J near x: 4 sum_i H_ii (eps x_i)^2.
+
+        Moving each x_i by one unit in the last place changes J by about
+        sum_i H_ii (eps x_i)^2, so no gap below this can be certified, or even
+        evaluated. It is negligible on the RAIL skills (below 1e-20 of J) unless
+        a coordinate has a near-zero covariance, as for a perfectly repeated
+        motion: there one-ulp changes of x were seen to move J by 10-35 %.
+        """
+        return 4.0 * float(self._H_diag @ (np.finfo(float).eps * x) ** 2)
+
+    def _objective(self, x: np.ndarray) -> float:
+        """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
+        return float(sum(w * c.value(x.reshape(self.n_nodes, self.n_dims)) for w, c in zip(self.weights, self.costs)))
+
+    def _certify(self, x, lam, f, d, it, st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds,
+                 final):
+        """The solution if it meets the stated tolerances; else None, or (``final``) an error."""
+        T, n = self.n_nodes, self.n_dims
+        violation_up = (x[up_idx] - bounds.upper.reshape(-1)[up_idx]) if n_up else np.zeros(0)
+        violation_lo = (bounds.lower.reshape(-1)[lo_idx] - x[lo_idx]) if n_lo else np.zeros(0)
+        step_len = np.sqrt(np.einsum("ti,ti->t", d, d)) if len(steps) else np.zeros(0)
+        violation_st = step_len - rho if len(steps) else np.zeros(0)
+        viol = np.concatenate([violation_up, violation_lo, violation_st])
+        worst = int(np.argmax(viol))
+        max_viol = float(viol[worst])
+        if not np.all(np.isfinite(x)) or max_viol > self.feas_tol:
+            if not final:
+                return None
+            if worst < n_up or worst < n_up + n_lo:
+                k = (up_idx[worst] if worst < n_up else lo_idx[worst - n_up])
+                what = (f"the {'upper' if worst < n_up else 'lower'} bound at node {k // n}, axis {k % n}")
+            else:
+                what = f"max_step={rho:.6g} between nodes {steps[worst - n_up - n_lo]} and {steps[worst - n_up - n_lo] + 1}"
+            raise InfeasibleProblemError(
+                f"no reproduction meets the bounds: after {it} interior-point iterations {what} is still "
+                f"violated by {max_viol:.3g}; relax the bounds or max_step, or move the start, goal or via points"
+            )
+        lam = np.maximum(lam, 0.0)
+        # Lagrange dual function at lam: L(x, lam) - 1/2 r^T (grad^2 L)^-1 r, a lower bound on the optimum
+        r = grad_f0(x) + jt(lam, d)
+        r[st["fixed"]] = 0.0
+        factor = self._factor(hessian(lam, None, d, rank_one=False), st)
+        newton = self._solve(factor, r, st)
+        # J(x) - min_x L(x, lam) = -lam^T f(x) + r^T (grad^2 L)^-1 r / 2, formed directly:
+        # J(x) and the dual value are both large, their difference would cancel
+        objective = self._objective(x)
+        gap_abs = max((-float(lam @ f) + 0.5 * float(r @ newton)) / self._sigma, 0.0)
+        dual = objective - gap_abs
+        gap = gap_abs / max(objective, 1e-300)
+        floor = self._floor(x)
+        ok = gap_abs <= self.gap_tol * objective + floor
+        if not ok and not final:
+            return None
+        self.last_report = SolveReport(it, objective, dual, gap, max(max_viol, 0.0), float(np.max(np.abs(r))),
+                                       floor / max(objective, 1e-300))
+        if not ok:
+            raise SolverError(
+                f"the interior-point method stopped after {it} iterations with a certified relative gap of "
+                f"{gap:.3g} (tolerance {self.gap_tol:.3g}, rounding floor {floor / max(objective, 1e-300):.3g})"
+            )
+        return x.reshape(T, n)

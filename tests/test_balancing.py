@@ -36,10 +36,10 @@ def test_paper_balance_by_name_reproduces_the_recorded_alpha_exactly(picking_dem
 def test_default_balance_is_deterministic(picking_demos):
     a = mccb.MCCB(random_state=0).fit(picking_demos, via_nodes=[31, 64])
     b = mccb.MCCB(random_state=0).fit(picking_demos, via_nodes=[31, 64])
-    assert a.balance_ == "auto"
+    assert a.balance_ == DEFAULT_BALANCE  # "mccb" (alias "auto") runs the default balance
     np.testing.assert_array_equal(a.alpha_, b.alpha_)
     named = mccb.MCCB(weights=DEFAULT_BALANCE, random_state=0).fit(picking_demos, via_nodes=[31, 64])
-    np.testing.assert_array_equal(a.alpha_, named.alpha_)  # "auto" is DEFAULT_BALANCE
+    np.testing.assert_array_equal(a.alpha_, named.alpha_)  # "mccb" is DEFAULT_BALANCE
     np.testing.assert_array_equal(a.weights_, b.weights_)
     np.testing.assert_array_equal(a.reproduce(picking_demos[0, 0], picking_demos[0, -1]),
                                   b.reproduce(picking_demos[0, 0], picking_demos[0, -1]))
@@ -108,7 +108,8 @@ def test_held_out_balance_needs_three_demonstrations(synthetic_demos):
 
 
 def test_with_weights_does_not_pass_one_balance_off_as_another(picking_model):
+    assert picking_model.balance_ == "paper"
     with pytest.raises(InvalidInputError, match="needs the demonstrations"):
-        picking_model.with_weights("auto")
+        picking_model.with_weights("cv")  # another balance than the one fitted
     with pytest.raises(InvalidInputError, match="unknown weight preset"):
         mccb.MCCB(weights="bogus").fit(np.zeros((3, 10, 2)) + np.arange(10)[None, :, None])
