@@ -22,7 +22,7 @@ from typing import Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from mccb.balancing import AlphaSearchResult, scaling_factors, search_alpha
+from mccb.balancing import BALANCES, DEFAULT_BALANCE, AlphaSearchResult, BalanceProblem, balance, scaling_factors
 from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError, NotFittedError, SolverError
@@ -34,7 +34,11 @@ from mccb.validation import check_positive_float, check_positive_int, check_via_
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
-#: The paper's five approaches (Sec. IV). "mccb" is MCCB, w = alpha / beta.
+#: The paper's five approaches (Sec. IV). "mccb" is MCCB, w = alpha / beta (eqs. 17-21), with
+#: alpha chosen by :data:`mccb.balancing.DEFAULT_BALANCE` (the best measured held out; today the
+#: paper's least training error). ``"paper"`` names the paper's balance whatever the default, and
+#: every other key of :data:`mccb.balancing.BALANCES` is accepted too (the variants measured by
+#: ``scripts/balance_study.py``).
 PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "mccb")
 #: Other names accepted for a preset: "auto" is "mccb" (saved models and older code use it).
 PRESET_ALIASES = {"auto": "mccb"}
@@ -131,7 +135,11 @@ class MCCB(BaseEstimator):
 
     Args:
         n_components: Gaussian components of each coordinate's GMM (paper: 5).
-        weights: ``"mccb"`` (alias ``"auto"``; MCCB: w = alpha / beta, eqs. 17-21), one of the
+        weights: ``"mccb"`` (alias ``"auto"``; MCCB: w = alpha / beta, eq. 17, alpha
+            chosen by :data:`mccb.balancing.DEFAULT_BALANCE`, today the paper's,
+            eqs. 19-21); ``"paper"``: the paper's balance by name, whatever the
+            default; another balance of :data:`mccb.balancing.BALANCES` (alpha
+            objectives measured by ``scripts/balance_study.py``); one of the
             baselines ``"cartesian"`` (1, 0, 0), ``"tangent"`` (0, 1, 0),
             ``"laplacian"`` (0, 0, 1), ``"uniform"`` (1/3 each, no beta
             scaling, as the paper defines it), or explicit non-negative weights
@@ -151,7 +159,9 @@ class MCCB(BaseEstimator):
         via_nodes_: Via nodes used during balancing.
         encoding_: The per-coordinate GMR encodings and costs.
         mean_: (T, n) the Cartesian GMR mean.
-        alpha_search_: Details of the alpha search (``weights="mccb"`` only).
+        alpha_search_: Details of the alpha search (balances only, e.g. ``"mccb"``).
+        balance_: The balance that chose alpha (``"paper"``, ``"cv"``, ...), None for
+            fixed weights.
     """
 
     #: Constraints met exactly by :meth:`reproduce` (see :mod:`mccb.methods`).
@@ -220,17 +230,26 @@ class MCCB(BaseEstimator):
         self.beta_ = scaling_factors(self.encoding_.costs, D)
         self._init_solvers()
         preset = _preset_weights(self.weights, coords, self.beta_)
-        if preset is None:  # "mccb"
-            result = search_alpha(self._equality, self.beta_, D, nodes, int(self.alpha_resolution))
+        if preset is None:  # a balance by name: "mccb", "paper", ...
+            problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords),
+                                     int(self.alpha_resolution))
+            result = balance(_balance_name(self.weights), problem)
             self.alpha_search_: AlphaSearchResult | None = result
+            self.balance_: str | None = _balance_name(str(self.weights))
             self.alpha_ = result.alpha
             self.weights_ = result.alpha / self.beta_
         else:
             self.alpha_search_ = None
+            self.balance_ = None
             self.weights_ = preset
             a = preset * self.beta_
             self.alpha_ = a / a.sum()
         return self
+
+    def _encoder(self, coords: Sequence[Coordinate]):
+        """The encoding of this model's hyper-parameters, for subsets of the demonstrations."""
+        K, reg, seed = int(self.n_components), float(self.reg_covar), self.random_state
+        return lambda demos: encode(demos, coords, K, reg, seed).costs
 
     def _init_solvers(self) -> None:
         self._equality = EqualitySolver(self.encoding_.costs)
@@ -239,8 +258,9 @@ class MCCB(BaseEstimator):
     def with_weights(self, weights: str | Sequence[float]) -> "MCCB":
         """A copy of this fitted model with other weights, sharing its encoding.
 
-        ``"mccb"`` (or ``"auto"``) is available only if this model was fitted
-        with it (the alpha search needs the demonstrations). Handy for comparing the paper's five approaches on one fit.
+        A balance (``"mccb"``, ``"paper"``, ...) needs the demonstrations, so it
+        is only accepted if this model was fitted with that same balance.
+        Handy for comparing the paper's five approaches on one fit.
         """
         self._check_fitted()
         other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
@@ -250,14 +270,15 @@ class MCCB(BaseEstimator):
         other._init_solvers()
         preset = _preset_weights(weights, self._coordinates(), self.beta_)
         if preset is not None:
-            other.alpha_search_, other.weights_ = None, preset
+            other.alpha_search_, other.weights_, other.balance_ = None, preset, None
             a = preset * self.beta_
             other.alpha_ = a / a.sum()
-        elif self.alpha_search_ is not None:
+        elif self.alpha_search_ is not None and getattr(self, "balance_", None) == _balance_name(weights):
             other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
+            other.balance_ = self.balance_
         else:
             raise InvalidInputError(f"with_weights({weights!r}) needs the demonstrations: "
-                                    "fit MCCB(weights='mccb') on them")
+                                    f"fit MCCB(weights={weights!r}) on them instead")
         return other
 
     # ------------------------------------------------------------- reproducing
@@ -434,23 +455,34 @@ class MCCB(BaseEstimator):
         return f"MCCB(n_components={self.n_components}, weights={w!r}, random_state={self.random_state})"
 
 
+def _balance_name(weights) -> str | None:
+    """The balance a weights value names (``"mccb"``/``"auto"``: the default balance; ``"paper"``,
+    ``"cv"``, ...), None for anything else."""
+    if not isinstance(weights, str):
+        return None
+    if PRESET_ALIASES.get(weights, weights) == "mccb":
+        return DEFAULT_BALANCE
+    return weights if weights in BALANCES else None
+
+
 def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
     nodes = {0, T - 1, *check_via_nodes(via_nodes, T)}
     return np.array(sorted(nodes), dtype=int)
 
 
 def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | None) -> np.ndarray | None:
-    """Weights of a preset or explicit vector; None for "auto"."""
+    """Weights of a preset or explicit vector; None for a balance ("auto", "paper", ...)."""
     names = [c.name for c in coords]
     C = len(coords)
     if isinstance(weights, str):
-        if PRESET_ALIASES.get(weights, weights) == "mccb":
+        if PRESET_ALIASES.get(weights, weights) == "mccb" or weights in BALANCES:
             return None
         if weights == "uniform":
             return np.full(C, 1.0 / C)
         if weights in names:
             return np.eye(C)[names.index(weights)]
         raise InvalidInputError(f"unknown weight preset {weights!r}; choose one of {', '.join(PRESETS)} "
+                                f"(other balances: {', '.join(b for b in BALANCES if b not in PRESETS)}) "
                                 "or give one non-negative weight per coordinate")
     try:
         w = np.asarray(weights, dtype=float)
