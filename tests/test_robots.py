@@ -21,12 +21,7 @@ from sim.scene import Scene
 from sim.skills import PickingLayout, PressingLayout, PushingLayout
 from sim.verdict import format_failed
 
-MENAGERIE_FINGERS = """  <general name="actuator8" tendon="split" forcerange="-100 100" ctrlrange="0 255"
-        gainprm="0.01568627451 0 0" biasprm="0 -100 -10" biastype="affine"/>
-  </actuator>
-  <tendon><fixed name="split"><joint joint="finger_joint1" coef="0.5"/>
-    <joint joint="finger_joint2" coef="0.5"/></fixed></tendon>
-  <equality><joint joint1="finger_joint1" joint2="finger_joint2"/></equality>"""
+from test_sim_assets import MENAGERIE_FINGERS  # noqa: E402 - one Menagerie-style finger block for both files
 
 
 def _menagerie_style(tmp_path: Path) -> Path:

@@ -22,13 +22,9 @@ from sim.verdict import CHECK_NAMES, evaluate, format_failed, most_failed
 
 def _path(keys, via_keys, n=100):
     """Straight segments through ``keys`` with ``n`` nodes; via keys land exactly on nodes."""
-    keys = np.asarray(keys, float)
-    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
-    t = np.linspace(0.0, s[-1], n)
-    X = np.stack([np.interp(t, s, keys[:, k]) for k in range(3)], axis=1)
-    nodes = [int(np.clip(np.argmin(np.abs(t - s[i])), 1, n - 2)) for i in via_keys]
-    X[nodes] = keys[via_keys]
-    return X, nodes
+    from sim.skills.base import polyline_path
+
+    return polyline_path(keys, via_keys, n)
 
 
 def _failed(report):

@@ -211,13 +211,7 @@ class SkillLayout(abc.ABC):
         a node. Useful as a reference reproduction, for tests and benchmarks.
         """
         keys, via_keys = self.keypoints()
-        keys = np.asarray(keys, float)
-        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
-        t = np.linspace(0.0, s[-1], n_nodes)
-        X = np.stack([np.interp(t, s, keys[:, k]) for k in range(3)], axis=1)
-        nodes = [int(np.clip(np.argmin(np.abs(t - s[i])), 1, n_nodes - 2)) for i in via_keys]
-        X[nodes] = keys[via_keys]
-        return X, nodes
+        return polyline_path(keys, via_keys, n_nodes)
 
     def targets(self) -> dict[str, np.ndarray]:
         """``{"start", "goal", "via"}`` in the skill frame: what a reproduction must hit."""
@@ -259,3 +253,15 @@ def _jsonify(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def polyline_path(keys: Any, via_keys: Sequence[int], n_nodes: int = 100) -> tuple[np.ndarray, list[int]]:
+    """Straight segments through the corner points ``keys`` (K, 3), ``n_nodes`` nodes spread
+    uniformly along the length, and the nodes on which the keys ``via_keys`` land exactly."""
+    keys = np.asarray(keys, float)
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
+    t = np.linspace(0.0, s[-1], n_nodes)
+    X = np.stack([np.interp(t, s, keys[:, k]) for k in range(keys.shape[1])], axis=1)
+    nodes = [int(np.clip(np.argmin(np.abs(t - s[i])), 1, n_nodes - 2)) for i in via_keys]
+    X[nodes] = keys[list(via_keys)]
+    return X, nodes
