@@ -244,7 +244,7 @@ def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
                 via = "" if r.via_hit_rate is None else f" ({r.via_hit_rate:.0%})"
                 cells.append(f"{r.success_rate:.0%}{via}")
             table.append((m, *cells))
-        lines += [f"**{source} demonstrations**, {n} new scenes per skill: task success (via points hit)", "",
+        lines += [f"**{source} demonstrations**, {n} new scenes per skill: verdict passed, every check (via points hit)", "",
                   _markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
         # The verdict's most frequent failure per method (sim.verdict), "-" when every scene passed.
         failing = []
