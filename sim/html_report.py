@@ -53,8 +53,11 @@ DEMOS_NAME = "demonstrations.npy"
 FIGURE_NAMES = ("fig_paths.png", "fig_via.png", "fig_weights.png")
 #: Folder of a benchmark's per-(skill, method) results, under its output folder.
 CELLS_DIR = "cells"
-#: Per-scene figures are drawn for at most this many scenes of a run, failed scenes first.
-MAX_SCENE_FIGURES = 20
+#: Per-scene figures are drawn for at most this many scenes of a run, failed scenes first, then
+#: the first passed ones: each scene's two figures cost about 0.5 s of matplotlib (most of a
+#: 10-scene run's wall time when all were drawn), while every scene's checks are in the table and
+#: its JSON and trace are linked.
+MAX_SCENE_FIGURES = 4
 
 CSS = """
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",sans-serif;margin:24px auto;
