@@ -12,7 +12,7 @@ returns the results **in task order** whatever the order in which they finish;
   on a local Ray instance or on the cluster at ``address``. Ray is imported only
   when this executor is made.
 
-Every task runs under ``threadpool_limits(1)`` (threadpoolctl: OpenBLAS, MKL, OpenMP)
+Every task runs under :func:`mccb.threads.single_threaded` (threadpoolctl: OpenBLAS, MKL, OpenMP)
 wherever it runs, so that one worker, two workers and a Ray cluster give
 bit-identical numbers and two workers do not oversubscribe two cores. The first
 task to fail cancels those not yet started and its exception is raised (for Ray,
@@ -34,9 +34,8 @@ import signal
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Callable, Iterable, Protocol, Sequence, TypeVar, runtime_checkable
 
-from threadpoolctl import threadpool_limits
-
 from mccb.exceptions import InvalidInputError
+from mccb.threads import single_threaded  # re-exported: the one way mccb pins thread pools
 from mccb.validation import check_positive_int
 
 __all__ = ["run_ordered", "default_workers", "all_cores", "pinned", "single_threaded", "Executor",
@@ -67,11 +66,6 @@ def all_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def single_threaded() -> threadpool_limits:
-    """Context manager: numerical thread pools (BLAS, OpenMP) of this process limited to one thread."""
-    return threadpool_limits(limits=1)
-
-
 class pinned:
     """``pinned(func)(task)`` is ``func(task)`` with numerical thread pools limited to one thread (picklable)."""
 
@@ -79,7 +73,7 @@ class pinned:
         self.func = func
 
     def __call__(self, task: T) -> R:
-        with threadpool_limits(limits=1):
+        with single_threaded():
             return self.func(task)
 
 

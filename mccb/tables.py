@@ -1,4 +1,5 @@
-"""Writing result tables: one CSV, Markdown and JSON writer for every command.
+"""Writing result tables: one CSV and Markdown writer for every command (files go through
+:func:`mccb.output.write_text` / :func:`mccb.output.atomic_path`, which write atomically).
 
 Floats in CSV files are written with :func:`repr` (the shortest form that reads
 back to the same float) unless the caller gives another format, so equal files
@@ -18,12 +19,10 @@ mean bit-identical numbers.
 from __future__ import annotations
 
 import csv
-import json
 import os
-from pathlib import Path
-from typing import IO, Any, Callable, Iterable, Sequence
+from typing import IO, Callable, Iterable, Sequence
 
-__all__ = ["write_csv", "write_text", "write_json", "markdown_table"]
+__all__ = ["write_csv", "markdown_table"]
 
 
 def write_csv(
@@ -50,18 +49,6 @@ def write_csv(
         return
     with open(target, "w", newline="", encoding="utf-8") as fh:  # type: ignore[arg-type]
         emit(fh)
-
-
-def write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path``; returns the path."""
-    path = Path(path)
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
-def write_json(path: str | os.PathLike, data: Any) -> Path:
-    """Write ``data`` as indented JSON with a final newline; returns the path."""
-    return write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[object]], align: Sequence[str] | None = None) -> str:

@@ -9,29 +9,33 @@ for the duration of a block and restores the previous limits afterwards;
 :class:`mccb.MCCB` uses it in ``fit``, ``reproduce`` with bounds and
 ``reproduce_batch``, so timings and results do not depend on the load.
 
-The controller is built once, at the first use (it inspects the libraries
-loaded by then: numpy's, scipy's and scikit-learn's, which mccb imports), so
-entering the block costs a few microseconds.
+The controller (threadpoolctl's inspection of the loaded libraries, about 2 ms)
+is built at the first use and built again only when modules were imported since,
+so entering the block costs a few microseconds. :mod:`mccb.parallel` pins its
+tasks and every ``mccb`` command with this same block.
 """
 
 from __future__ import annotations
 
 import contextlib
+import sys
 from typing import Iterator
 
 __all__ = ["single_threaded"]
 
 _controller = None
+_modules_seen = -1  # len(sys.modules) when the controller was built
 
 
 @contextlib.contextmanager
 def single_threaded() -> Iterator[None]:
     """Run the block with every BLAS and OpenMP pool limited to one thread."""
-    global _controller
+    global _controller, _modules_seen
     from threadpoolctl import ThreadpoolController
 
-    if _controller is None:
+    if _controller is None or len(sys.modules) != _modules_seen:  # a new import may have loaded a BLAS
         _controller = ThreadpoolController()
+        _modules_seen = len(sys.modules)
     libs = _controller.lib_controllers
     previous = [lib.num_threads for lib in libs]
     for lib in libs:
