@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 from mccb.commands import options
 from sim.commands import add_executor, add_limits, add_robot, import_simulator, limits_of, skill_names
@@ -43,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     from mccb.cli import echo
     from mccb.output import RunFolder
-    from sim.benchmark import benchmark, markdown_table, validate, write_report, write_tables
+    from sim.benchmark import markdown_table, validate
+    from sim.benchmark import run as run_benchmark  # benchmark, then the tables and report.html
 
     n_tasks = len(args.skills) * len(args.methods) * args.scenes
     workers = None if args.workers is None else options.cap_workers(args.workers, n_tasks)
@@ -53,17 +53,12 @@ def run(args: argparse.Namespace) -> int:
     with RunFolder(args.out, args.force, planned=FILES, command="mccb benchmark sim") as out:
         # The workers write the cells (cells/<skill>/<method>/) into the staging folder; it is
         # moved into --out and recorded in the manifest only when everything is written.
-        with out.staging() as staging:
-            t0 = time.perf_counter()
-            with tqdm(total=len(args.skills) * len(args.methods), desc="benchmark", unit="method",
-                      file=sys.stderr, leave=False) as bar:
-                rows = benchmark(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
-                                 source=args.source, rail_dir=args.rail_dir, workers=workers,
-                                 on_done=lambda r: bar.update(1), robot=args.robot, limits=limits, out=staging,
-                                 executor=args.executor, address=args.address)
-            wall = time.perf_counter() - t0
-            write_tables(rows, staging, wall)
-            write_report(rows, staging, wall)
+        with out.staging() as staging, tqdm(total=len(args.skills) * len(args.methods), desc="benchmark",
+                                              unit="method", file=sys.stderr, leave=False) as bar:
+            rows, wall = run_benchmark(staging, skills=args.skills, methods=args.methods, n_scenes=args.scenes,
+                                       seed=args.seed, source=args.source, rail_dir=args.rail_dir,
+                                       workers=workers, on_done=lambda r: bar.update(1), robot=args.robot,
+                                       limits=limits, executor=args.executor, address=args.address)
     echo(markdown_table(rows))
     echo(f"wall time {wall:.1f} s; wrote {out.path('benchmark.csv')} and {out.path('benchmark.md')}")
     echo(f"report: {out.path('report.html')}")
