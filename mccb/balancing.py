@@ -21,7 +21,20 @@ pattern search along the simplex edge directions :math:`e_i - e_k` with a
 halving step. The result is never worse than the best grid point. Each
 evaluation shares one banded factorisation across all demonstrations
 (:class:`mccb.solvers.EqualitySolver`), so a few hundred evaluations take
-well under a second.
+well under a second at the paper's 100 nodes. A point the pattern search
+revisits (its reverse step, a clipped step) is not solved again.
+
+Long demonstrations (more than :data:`EXACT_SEARCH_UNKNOWNS` unknowns ``T n``):
+a few hundred banded solves of 30,000 unknowns take seconds, so the same
+search (grid, then pattern search) runs on a Galerkin reduced model of the
+error (:class:`mccb.surrogate.ReducedSSE`), built from exact reproductions at
+the points of the resolution-2 grid and the uniform point. The best
+:data:`SURROGATE_REFINE` grid points of the surrogate are then evaluated
+exactly, the surrogate's minimiser is added to the basis until it stops moving,
+and an exact pattern search polishes the best exact point (starting step
+``8 * tolerance``), so the result is an exact local minimum to ``tolerance``,
+never worse than the screened grid points. The paper's tables (100 nodes) use
+the exact search.
 """
 
 from __future__ import annotations
@@ -35,6 +48,7 @@ import numpy as np
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
 from mccb.objective import CoordinateCost
 from mccb.solvers import EqualitySolver
+from mccb.surrogate import ReducedSSE
 
 __all__ = [
     "scaling_factors",
@@ -46,7 +60,15 @@ __all__ = [
     "DEFAULT_BALANCE",
     "PAPER_BALANCE",
     "balance",
+    "EXACT_SEARCH_UNKNOWNS",
+    "SURROGATE_REFINE",
 ]
+
+#: Above this many unknowns (T n) the alpha search screens with a reduced model
+#: (:class:`mccb.surrogate.ReducedSSE`); at or below it every point is solved exactly.
+EXACT_SEARCH_UNKNOWNS = 6000
+#: Grid points of the surrogate's ranking that are evaluated exactly.
+SURROGATE_REFINE = 4
 
 
 def scaling_factors(costs: Sequence[CoordinateCost], demos: np.ndarray) -> np.ndarray:
@@ -83,13 +105,19 @@ class AlphaSearchResult:
         error: Total SSE of the reproductions at ``alpha``.
         grid_error: Best total SSE on the grid and the uniform-weights point
             (``error <= grid_error``).
-        n_evaluations: Objective evaluations made.
+        n_evaluations: Exact objective evaluations made (banded solves).
+        method: ``"exact"`` (every point solved) or ``"surrogate"`` (screened by
+            a reduced model; ``grid_error`` is then the best exact error of the
+            screened grid points).
+        n_surrogate_evaluations: Evaluations of the reduced model.
     """
 
     alpha: np.ndarray
     error: float
     grid_error: float
     n_evaluations: int
+    method: str = "exact"
+    n_surrogate_evaluations: int = 0
 
 
 def search_alpha(
@@ -113,26 +141,71 @@ def search_alpha(
     """
     beta = np.asarray(beta, dtype=float)
     values = demos[:, nodes, :]
-    count = 0
+    cache: dict[bytes, float] = {}
+    last: dict[str, np.ndarray] = {}
 
     def error(alpha: np.ndarray) -> float:
-        nonlocal count
-        count += 1
-        try:
-            X = solver.solve(alpha / beta, nodes, values)
-        except InfeasibleProblemError:
-            return np.inf
-        return float(np.sum((X - demos) ** 2))
+        key = np.asarray(alpha, dtype=float).tobytes()
+        if key not in cache:
+            try:
+                X = solver.solve(alpha / beta, nodes, values)
+            except InfeasibleProblemError:
+                cache[key] = np.inf
+                return np.inf
+            last["X"] = X
+            cache[key] = float(np.sum((X - demos) ** 2))
+        return cache[key]
 
     # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
     # result is never worse than the paper's "uniform" baseline either.
     grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
+    if solver.n_nodes * solver.n_dims > EXACT_SEARCH_UNKNOWNS:
+        return _surrogate_search(solver, beta, demos, nodes, grid, resolution, tolerance, error, cache, last)
     errors = np.array([error(a) for a in grid])
     best = int(np.argmin(errors))
     alpha, best_error = grid[best].copy(), float(errors[best])
     grid_error = best_error
     alpha, best_error = _pattern_search(error, alpha, best_error, 0.5 / resolution, tolerance)
-    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=count)
+    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=len(cache))
+
+
+def _surrogate_search(solver, beta, demos, nodes, grid, resolution, tolerance, error, cache, last,
+                      max_rounds: int = 4) -> AlphaSearchResult:
+    """The alpha search of :func:`search_alpha` on a reduced model, polished exactly (long demonstrations)."""
+    model = ReducedSSE(solver.costs, demos, nodes)
+    n_surrogate = 0
+
+    def exact_and_learn(alpha: np.ndarray) -> float:
+        last.pop("X", None)
+        e = error(alpha)
+        if "X" in last:  # a new exact solution: into the basis
+            model.add(last["X"])
+        return e
+
+    def surrogate(alpha: np.ndarray) -> float:
+        nonlocal n_surrogate
+        n_surrogate += 1
+        return model.error(alpha / beta)
+
+    for a in np.vstack([simplex_grid(len(beta), 2), beta / beta.sum()]):
+        exact_and_learn(a)
+    ranked = np.argsort([surrogate(a) for a in grid], kind="stable")[:SURROGATE_REFINE]
+    exact = [error(grid[i]) for i in ranked]
+    best = int(np.argmin(exact))
+    alpha, best_error = grid[ranked[best]].copy(), float(exact[best])
+    grid_error = best_error
+    a_s = alpha
+    for _ in range(max_rounds):
+        a_new, _ = _pattern_search(surrogate, a_s, surrogate(a_s), 0.5 / resolution, tolerance)
+        e_new = exact_and_learn(a_new)
+        if e_new < best_error:
+            alpha, best_error = a_new.copy(), e_new
+        if np.max(np.abs(a_new - a_s)) <= tolerance:
+            break
+        a_s = a_new
+    alpha, best_error = _pattern_search(error, alpha, best_error, 8 * tolerance, tolerance)
+    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=len(cache),
+                             method="surrogate", n_surrogate_evaluations=n_surrogate)
 
 
 def _pattern_search(

@@ -73,9 +73,10 @@ class GaussianMixtureRegression:
         max_em_samples: If set, EM runs on at most this many samples, evenly
             thinned (every k-th; the standardisation still uses all). EM costs
             O(samples) per iteration, so a cap makes the GMM fit constant in T.
-            Default None (all samples): on RAIL picking at 10,000 nodes a cap of
-            6,000 cut the GMM fits from about 2.5 s to 0.9 s but moved alpha
-            enough that the alpha search took 2,158 evaluations instead of 490.
+            Default None here (all samples); :class:`mccb.MCCB` caps at 6,000,
+            which leaves the paper's datasets (at most 7 x 100 samples) as they
+            are and, on RAIL picking at 10,000 nodes, cuts the three GMM fits
+            from about 2.6 s to a few tenths.
 
     Attributes:
         priors_: (K,) mixing weights :math:`\\pi^k`.

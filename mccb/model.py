@@ -73,11 +73,14 @@ def encode(
     n_components: int = 5,
     reg_covar: float = 1e-6,
     random_state: int | None = 0,
+    max_em_samples: int | None = None,
 ) -> Encoding:
     """Fit one GMM per coordinate on (time, A X_d^j) and read GMR at each row.
 
     Eqs. (4)-(11): coordinate c of demonstration j is :math:`A_c X_d^j`; its rows
-    are paired with their phase :math:`t = r / (T-1)`.
+    are paired with their phase :math:`t = r / (T-1)`. ``max_em_samples`` caps the
+    samples EM sees (every k-th, see :class:`~mccb.gmr.GaussianMixtureRegression`);
+    GMR is still read at every row.
     """
     N, T, n = demos.shape
     costs, gmms = [], []
@@ -85,7 +88,8 @@ def encode(
         A = coord.operator(T)
         Y = np.concatenate([np.asarray(A @ X) for X in demos])  # (N R, n)
         t_rows = node_times(A.shape[0], T)
-        gmr = GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, random_state=random_state)
+        gmr = GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, random_state=random_state,
+                                        max_em_samples=max_em_samples)
         gmr.fit(np.tile(t_rows, N), Y)
         pred = gmr.predict(t_rows)
         costs.append(CoordinateCost(coord.name, A, pred.mean, pred.covariance))
@@ -145,6 +149,10 @@ class MCCB(BaseEstimator):
             scaling, as the paper defines it), or explicit non-negative weights
             (one per coordinate, not all zero).
         reg_covar: Covariance ridge of the GMMs and of GMR, relative to the data variance.
+        max_em_samples: Most samples (time, coordinate) each GMM's EM sees, evenly
+            thinned beyond (None: all). The default, 6,000, leaves the paper's
+            datasets untouched (7 x 100 samples) and keeps the GMM fits constant in
+            T for long demonstrations; a fitting-time setting, not saved with the model.
         alpha_resolution: The alpha search's grid step is 1 / alpha_resolution.
         random_state: Seed of the GMM fits.
         coordinates: The coordinate systems (default: Cartesian, tangent, Laplacian).
@@ -175,10 +183,12 @@ class MCCB(BaseEstimator):
         alpha_resolution: int = 20,
         random_state: int | None = 0,
         coordinates: Sequence[Coordinate] | None = None,
+        max_em_samples: int | None = 6000,
     ) -> None:
         self.n_components = n_components
         self.weights = weights
         self.reg_covar = reg_covar
+        self.max_em_samples = max_em_samples
         self.alpha_resolution = alpha_resolution
         self.random_state = random_state
         self.coordinates = coordinates
@@ -191,6 +201,8 @@ class MCCB(BaseEstimator):
         check_positive_int(self.n_components, "n_components")
         check_positive_int(self.alpha_resolution, "alpha_resolution")
         check_positive_float(self.reg_covar, "reg_covar")
+        if self.max_em_samples is not None:
+            check_positive_int(self.max_em_samples, "max_em_samples")
         _preset_weights(self.weights, self._coordinates(), None)
 
     def fit(self, D, via_nodes: Sequence[int] | None = None) -> "MCCB":
@@ -224,7 +236,8 @@ class MCCB(BaseEstimator):
                 f"use more nodes (n_nodes > n_components) or fewer components"
             )
         nodes = _balancing_nodes(via_nodes, T)
-        self.encoding_ = encode(D, coords, int(self.n_components), float(self.reg_covar), self.random_state)
+        self.encoding_ = encode(D, coords, int(self.n_components), float(self.reg_covar), self.random_state,
+                                self._em_cap())
         self.n_nodes_, self.n_dims_ = T, n
         self.via_nodes_ = nodes[1:-1].copy()
         self.beta_ = scaling_factors(self.encoding_.costs, D)
@@ -248,8 +261,11 @@ class MCCB(BaseEstimator):
 
     def _encoder(self, coords: Sequence[Coordinate]):
         """The encoding of this model's hyper-parameters, for subsets of the demonstrations."""
-        K, reg, seed = int(self.n_components), float(self.reg_covar), self.random_state
-        return lambda demos: encode(demos, coords, K, reg, seed).costs
+        K, reg, seed, cap = int(self.n_components), float(self.reg_covar), self.random_state, self._em_cap()
+        return lambda demos: encode(demos, coords, K, reg, seed, cap).costs
+
+    def _em_cap(self) -> int | None:
+        return None if self.max_em_samples is None else int(self.max_em_samples)
 
     def _init_solvers(self) -> None:
         self._equality = EqualitySolver(self.encoding_.costs)

@@ -1,0 +1,87 @@
+"""The alpha search on long demonstrations: the reduced model and the screened search (issue 12)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mccb
+import mccb.balancing as balancing
+from mccb.surrogate import ReducedSSE
+
+T = 2200  # 6,600 unknowns in 3-D: above EXACT_SEARCH_UNKNOWNS
+VIA = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
+
+
+@pytest.fixture(scope="module")
+def demos(rail_dir):
+    raw = mccb.datasets.load_rail(mccb.datasets.rail_path("picking", rail_dir))
+    return mccb.preprocess(raw, n_nodes=T)
+
+
+@pytest.fixture(scope="module")
+def uniform(demos):
+    return mccb.MCCB(weights="uniform").fit(demos, via_nodes=VIA)
+
+
+def _nodes():
+    return np.array([0, *VIA, T - 1])
+
+
+def test_reduced_model_is_exact_at_its_snapshots_and_close_between(demos, uniform):
+    solver, beta, nodes = uniform._equality, uniform.beta_, _nodes()
+    values = demos[:, nodes, :]
+    model = ReducedSSE(solver.costs, demos, nodes)
+    snapshots = [np.array([0.2, 0.3, 0.5]), np.array([0.6, 0.2, 0.2]), np.array([0.05, 0.05, 0.9])]
+    for a in snapshots:
+        model.add(solver.solve(a / beta, nodes, values))
+    assert model.n_basis == 3 * len(demos)
+    for a in snapshots:
+        exact = np.sum((solver.solve(a / beta, nodes, values) - demos) ** 2, axis=(1, 2))
+        np.testing.assert_allclose(model.errors(a / beta), exact, rtol=1e-7)
+    between = np.array([0.3, 0.25, 0.45])
+    exact = float(np.sum((solver.solve(between / beta, nodes, values) - demos) ** 2))
+    assert model.error(between / beta) >= exact * (1 - 1e-9)  # Galerkin: never below the exact minimiser's error...
+    assert model.error(between / beta) <= exact * 1.5  # ... and close to it between snapshots
+
+
+def test_screened_search_is_an_exact_local_minimum_as_good_as_the_exhaustive_one(demos, uniform, monkeypatch):
+    solver, beta, nodes = uniform._equality, uniform.beta_, _nodes()
+    screened = balancing.search_alpha(solver, beta, demos, nodes)
+    assert screened.method == "surrogate"
+    monkeypatch.setattr(balancing, "EXACT_SEARCH_UNKNOWNS", 10**9)
+    exhaustive = balancing.search_alpha(solver, beta, demos, nodes)
+    assert exhaustive.method == "exact"
+    assert screened.n_evaluations < exhaustive.n_evaluations / 3
+    assert screened.error <= exhaustive.error * (1 + 1e-3)
+    assert screened.error <= screened.grid_error
+    # an exact local minimum at the search's resolution: no edge step of the tolerance improves it
+    values = demos[:, nodes, :]
+
+    def sse(a):
+        return float(np.sum((solver.solve(a / beta, nodes, values) - demos) ** 2))
+
+    assert sse(screened.alpha) == pytest.approx(screened.error, rel=1e-12)
+    for i in range(3):
+        for k in range(3):
+            if i != k:
+                step = screened.alpha + 1e-4 * (np.eye(3)[i] - np.eye(3)[k])
+                if np.all(step >= 0):
+                    assert sse(step) >= screened.error * (1 - 1e-12)
+
+
+def test_screened_fit_is_deterministic(demos):
+    a = mccb.MCCB(random_state=0).fit(demos, via_nodes=VIA)
+    b = mccb.MCCB(random_state=0).fit(demos, via_nodes=VIA)
+    assert a.alpha_search_.method == "surrogate"
+    np.testing.assert_array_equal(a.alpha_, b.alpha_)
+    np.testing.assert_array_equal(a.reproduce(demos[1, 0], demos[1, -1]), b.reproduce(demos[1, 0], demos[1, -1]))
+
+
+def test_max_em_samples_is_validated_and_leaves_short_demonstrations_alone(demos):
+    short = demos[:, :: T // 100][:, :100]  # 6 x 100 = 600 samples, under the cap
+    capped = mccb.MCCB(weights="uniform").fit(short)
+    full = mccb.MCCB(weights="uniform", max_em_samples=None).fit(short)
+    np.testing.assert_array_equal(capped.mean_, full.mean_)
+    with pytest.raises(ValueError, match="max_em_samples"):
+        mccb.MCCB(max_em_samples=0).fit(short)
