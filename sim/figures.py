@@ -19,13 +19,14 @@ Nothing here touches MuJoCo; the inputs are report dicts and trace arrays
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, BinaryIO, Callable, Sequence
 
 import numpy as np
 
 __all__ = ["paths_figure", "tracking_figure", "timeseries_figure", "via_figure", "weights_figure",
-           "limit_of", "DPI"]
+           "limit_of", "png_bytes", "DPI"]
 
 #: Resolution of the PNGs (dots per inch); figure sizes are in inches.
 DPI = 90
@@ -47,12 +48,24 @@ def _plt():
     return plt
 
 
-def _save(fig, path: str | Path) -> Path:
+def _save(fig, path: "str | Path | BinaryIO") -> "Path | BinaryIO":
+    """Write ``fig`` as PNG to a path or a binary file object (a worker returns the bytes)."""
+    if hasattr(path, "write"):
+        fig.savefig(path, format="png", dpi=DPI)
+        _plt().close(fig)
+        return path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
     _plt().close(fig)
     return path
+
+
+def png_bytes(draw: Callable[..., Any], *args: Any, **kwargs: Any) -> bytes:
+    """The PNG that ``draw(path, *args, **kwargs)`` (a figure function here) writes, as bytes."""
+    buf = io.BytesIO()
+    draw(buf, *args, **kwargs)
+    return buf.getvalue()
 
 
 def limit_of(report: dict[str, Any], *words: str) -> float | None:
@@ -66,7 +79,12 @@ def limit_of(report: dict[str, Any], *words: str) -> float | None:
 
 
 def _four_views(fig, draw) -> None:
-    """A 3-D axis and the three projections; ``draw(ax, i, j)`` plots in each (``i, j`` = None in 3-D)."""
+    """A 3-D axis and the three projections; ``draw(ax, i, j)`` plots in each (``i, j`` = None in 3-D).
+
+    Fixed margins (the legend goes in the bottom one): matplotlib's constrained layout
+    took half of these figures' drawing time.
+    """
+    fig.subplots_adjust(left=0.03, right=0.99, bottom=0.24, top=0.9, wspace=0.4)
     ax3 = fig.add_subplot(1, 4, 1, projection="3d")
     draw(ax3, None, None)
     ax3.set_xlabel("x")
@@ -107,7 +125,7 @@ def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequ
                  passed: Sequence[bool], via: Sequence[np.ndarray] = (), goals: Sequence[np.ndarray] = ()) -> Path:
     """Demonstrations (grey) and reproductions (blue passed, red failed), skill frame (m)."""
     plt = _plt()
-    fig = plt.figure(figsize=(13, 3.6), layout="constrained")
+    fig = plt.figure(figsize=(13, 3.6))
     demos = np.zeros((0, 1, 3)) if demos is None else np.asarray(demos, float)
     via_pts = np.concatenate([np.asarray(v, float).reshape(-1, 3) for v in via]) if len(via) else np.zeros((0, 3))
     goal_pts = np.asarray(goals, float).reshape(-1, 3)
@@ -128,14 +146,14 @@ def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequ
                Line2D([], [], color=FAILED, label="reproduction, failed"),
                Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points"),
                Line2D([], [], marker="x", ls="", color="k", label="goals")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=5, fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
     return _save(fig, path)
 
 
 def tracking_figure(path: str | Path, trace: dict[str, np.ndarray], via: np.ndarray | None = None) -> Path:
     """One scene's planned (yellow) and achieved (blue) tool path, skill frame (m)."""
     plt = _plt()
-    fig = plt.figure(figsize=(13, 3.4), layout="constrained")
+    fig = plt.figure(figsize=(13, 3.4))
     P, A = trace["planned_skill"], trace["achieved_skill"]
     V = np.zeros((0, 3)) if via is None else np.asarray(via, float).reshape(-1, 3)
 
@@ -150,7 +168,7 @@ def tracking_figure(path: str | Path, trace: dict[str, np.ndarray], via: np.ndar
     fig.legend(handles=[Line2D([], [], color=PLANNED, lw=4.5, alpha=0.75, label="planned"),
                         Line2D([], [], color=ACHIEVED, label="achieved"),
                         Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points")],
-               loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+               loc="lower center", ncol=3, fontsize=8, frameon=False)
     return _save(fig, path)
 
 

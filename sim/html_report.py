@@ -43,7 +43,7 @@ from mccb.output import atomic_path, write_text
 
 from sim.verdict_view import checks_of, failed_checks, format_check, format_value, robot_name, verdict_line
 
-__all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "save_scene", "page_files",
+__all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "scene_figures", "save_scene", "page_files",
            "REPORT_NAME", "CELLS_DIR", "DEMOS_NAME"]
 
 REPORT_NAME = "report.html"
@@ -214,7 +214,22 @@ def _via_targets(rep: dict[str, Any]) -> np.ndarray:
     return np.array([v["target"] for v in rep.get("via_points", [])], float).reshape(-1, 3)
 
 
-def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, Any]]) -> list[str]:
+def scene_figures(trace: dict[str, Any], scene_report: dict[str, Any]) -> dict[str, bytes]:
+    """One scene's two figures as PNG bytes, by :func:`scene_files` key (``paths_png``: planned
+    against achieved path; ``time_png``: tracking error and forces over time).
+
+    Drawn from the trace in memory, by the worker that tracked the scene for the scenes a run
+    knows it will show (:data:`MAX_SCENE_FIGURES`), and from the saved trace here for the others:
+    the bytes are the same either way.
+    """
+    from sim import figures
+
+    return {"paths_png": figures.png_bytes(figures.tracking_figure, trace, _via_targets(scene_report)),
+            "time_png": figures.png_bytes(figures.timeseries_figure, trace, scene_report)}
+
+
+def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, Any]],
+             drawn_figures: dict[int, dict[str, bytes]] | None = None) -> list[str]:
     from sim import figures
     from sim.traces import load_trace
 
@@ -253,11 +268,10 @@ def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, An
         f = scene_files(k)
         if not (folder / f["trace"]).exists():
             continue
-        tr = load_trace(folder / f["trace"])
-        with out.file(f["paths_png"]) as tmp:
-            figures.tracking_figure(tmp, tr, _via_targets(s["report"]))
-        with out.file(f["time_png"]) as tmp:
-            figures.timeseries_figure(tmp, tr, s["report"])
+        pngs = (drawn_figures or {}).get(k) or scene_figures(load_trace(folder / f["trace"]), s["report"])
+        for key in ("paths_png", "time_png"):
+            with out.file(f[key]) as tmp:
+                tmp.write_bytes(pngs[key])
         status = "passed" if s["report"].get("success") else "FAILED"
         per_scene.append(f"<details{' open' if not per_scene else ''}><summary>scene {k}: {status}</summary>"
                          f"<img loading=\"lazy\" src=\"{f['paths_png']}\" alt=\"scene {k} planned vs achieved\">"
@@ -269,8 +283,13 @@ def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, An
     return body
 
 
-def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | None = None) -> str:
-    """The HTML of a run's page (see module doc); writes the figures into ``folder``."""
+def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | None = None,
+             drawn_figures: dict[int, dict[str, bytes]] | None = None) -> str:
+    """The HTML of a run's page (see module doc); writes the figures into ``folder``.
+
+    ``drawn_figures``: per-scene figures already drawn (scene -> :func:`scene_figures`),
+    e.g. by the workers; the others are drawn here from the saved traces.
+    """
     out = _folder(folder)
     folder = out.path
     scenes = report["scenes"]
@@ -306,12 +325,12 @@ def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | No
             body.append(f"<figure><video controls preload=\"metadata\" src=\"{scene_files(k)['video']}\"></video>"
                         f"<figcaption>scene {k}: {status}</figcaption></figure>")
         body.append("</div>")
-    body += _figures(out, report, scenes)
+    body += _figures(out, report, scenes, drawn_figures)
     return _page(title, body)
 
 
 def write_run_report(folder: "str | Path | Any", report: dict[str, Any] | None = None,
-                     title: str | None = None) -> Path:
+                     title: str | None = None, drawn_figures: dict[int, dict[str, bytes]] | None = None) -> Path:
     """Write ``folder/report.html`` for the run in ``folder`` (its ``report.json`` when ``report`` is None).
 
     ``folder`` is a path or a :class:`mccb.output.RunFolder` (the page and figures then go
@@ -320,7 +339,7 @@ def write_run_report(folder: "str | Path | Any", report: dict[str, Any] | None =
     out = _folder(folder)
     if report is None:
         report = json.loads((out.path / "report.json").read_text())
-    return out.write_text(REPORT_NAME, run_page(out, report, title))
+    return out.write_text(REPORT_NAME, run_page(out, report, title, drawn_figures))
 
 
 # -- the benchmark page ---------------------------------------------------------------------

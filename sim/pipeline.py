@@ -161,9 +161,10 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     # this run's files removed again if it fails or is interrupted; the report is written last.
     with RunFolder(Path(out) if out is not None else Path("runs") / skill, force, planned=planned,
                    command="mccb run", inputs=[] if demos is None else [demos]) as folder:
-        report = _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say, bar,
-                         t_start, robot=robot, limits=limits, workers=workers, executor=executor, address=address)
-        html = write_run_report(folder, report)  # after report.json: reads the scenes' files
+        report, drawn = _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say,
+                                bar, t_start, robot=robot, limits=limits, workers=workers, executor=executor,
+                                address=address)
+        html = write_run_report(folder, report, drawn_figures=drawn)  # after report.json: reads the scenes' files
     return RunResult(report=report, out=folder.out, html=html)
 
 
@@ -172,7 +173,7 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
     from mccb.parallel import single_threaded
-    from sim.html_report import save_demonstrations, save_scene
+    from sim.html_report import MAX_SCENE_FIGURES, save_demonstrations, save_scene
     from sim.worker import SceneTask, make_sim_executor, run_scenes
 
     with single_threaded():  # one BLAS thread, as in the workers: the same numbers on any machine load
@@ -192,7 +193,8 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
              for k in range(n_scenes)]
     tasks = [SceneTask(X=X, layout=layout, via_nodes=tuple(data.via_nodes), duration=data.duration, video=name,
                        video_path=None if name is None else str(out / name), camera=camera, robot=robot,
-                       limits=limits, caption={"scene": k, "n_scenes": n_scenes, "method": "mccb"}, trace=True)
+                       limits=limits, caption={"scene": k, "n_scenes": n_scenes, "method": "mccb"}, trace=True,
+                       figures=k < MAX_SCENE_FIGURES)  # the report shows these unless others fail
              for k, ((X, _), layout, name) in enumerate(zip(reproductions, layouts, names))]
     pbar = bar(n_scenes) if bar is not None else None
     own = isinstance(executor, str)
@@ -237,7 +239,7 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
                       "total": round(time.perf_counter() - t_start, 3)},
     }
     folder.write_text("report.json", json.dumps(report, indent=1) + "\n")
-    return report
+    return report, {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}
 
 
 def summary_table(report: dict[str, Any]) -> str:

@@ -57,17 +57,20 @@ class SceneTask:
     limits: Any = None  # the verdict's sim.limits.Limits (None: the documented defaults)
     caption: dict[str, Any] | None = None  # what the video's caption names (scene k of K, method)
     trace: bool = False  # record per-tick paths and contact forces (sim.traces)
+    figures: bool = False  # draw the report's per-scene figures here (needs trace), see sim.html_report
 
 
 @dataclass(frozen=True)
 class SceneOutcome:
     """The sim report (``mccb.sim.report/2``) of a scene, its video bytes if filmed, the task's time,
-    and its per-tick trace when the task asked for one."""
+    its per-tick trace when the task asked for one, and the report's per-scene figures (PNG bytes
+    by :func:`sim.html_report.scene_files` key) when it asked for those."""
 
     report: dict[str, Any]
     video_bytes: bytes | None
     seconds: float
     trace: dict[str, Any] | None = None
+    figures: dict[str, bytes] | None = None
 
 
 def make_sim_executor(name: str = "local", workers: int | None = None, address: str | None = None) -> Executor:
@@ -110,14 +113,23 @@ def track_scene(task: SceneTask) -> SceneOutcome:
                   robot=task.robot, limits=task.limits, caption=task.caption, trace=task.trace, tracker=tracker)
     if task.video is None:
         result = track(task.X, **kwargs)
-        return SceneOutcome(result.report, None, time.perf_counter() - t0, result.trace)
+        return SceneOutcome(result.report, None, time.perf_counter() - t0, result.trace, _figures(task, result))
     with tempfile.TemporaryDirectory(prefix="mccb-video-") as tmp:
         path = Path(tmp) / task.video
         result = track(task.X, video=path, **kwargs)
         data = path.read_bytes() if path.is_file() else None
     report = dict(result.report)
     report["video"] = task.video_path if task.video_path is not None else task.video
-    return SceneOutcome(report, data, time.perf_counter() - t0, result.trace)
+    return SceneOutcome(report, data, time.perf_counter() - t0, result.trace, _figures(task, result))
+
+
+def _figures(task: SceneTask, result: Any) -> dict[str, bytes] | None:
+    """The report's per-scene figures of this rollout, drawn here beside the other rollouts."""
+    if not task.figures or result.trace is None:
+        return None
+    from sim.html_report import scene_figures
+
+    return scene_figures(result.trace, result.report)
 
 
 def run_scenes(executor: Executor, tasks: Sequence[SceneTask],
