@@ -26,7 +26,7 @@ from typing import Any, BinaryIO, Callable, Sequence
 import numpy as np
 
 __all__ = ["paths_figure", "tracking_figure", "timeseries_figure", "via_figure", "weights_figure",
-           "limit_of", "png_bytes", "DPI"]
+           "limit_of", "png_bytes", "preload", "DPI"]
 
 #: Resolution of the PNGs (dots per inch); figure sizes are in inches.
 DPI = 90
@@ -46,6 +46,11 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def preload() -> None:
+    """Import matplotlib (Agg backend) now, e.g. before forking workers that will draw figures."""
+    _plt()
 
 
 def _save(fig, path: "str | Path | BinaryIO") -> "Path | BinaryIO":

@@ -198,6 +198,9 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
              for k, ((X, _), layout, name) in enumerate(zip(reproductions, layouts, names))]
     pbar = bar(n_scenes) if bar is not None else None
     own = isinstance(executor, str)
+    from sim.figures import preload
+
+    preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
     pool = make_sim_executor(executor, workers, address) if own else executor
     try:
         outcomes = run_scenes(pool, tasks, on_done=None if pbar is None else (lambda _k, _o: pbar.update(1)))
