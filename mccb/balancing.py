@@ -478,22 +478,22 @@ BALANCES: dict[str, Callable[[BalanceProblem], AlphaSearchResult]] = {
 }
 #: The paper's training-error balance (eqs. 19-21).
 PAPER_BALANCE = "paper"
-#: The alpha objective of ``MCCB(weights="auto")``. Measured by
-#: ``scripts/balance_study.py`` (nested leave-one-out on LASA and the three
-#: RAIL skills), no held-out objective above beat the paper's overall: each
-#: wins on some datasets (cv-log-w: pressing -16 %, picking -5 %) and loses
-#: on pushing by 20-45 %, where choosing alpha on N - 2 demonstrations
-#: misleads. So the default stays the paper's until one does. (The study's
-#: "paper-k", GMM size per coordinate by held-out likelihood and then the
-#: paper's alpha, does better on LASA, pressing and pushing but worse on
-#: picking, and fits in seconds, not under one; it is not in the library.)
-DEFAULT_BALANCE = "paper"
+#: The balance of ``MCCB(weights="auto")`` (alias ``"mccb"``): ``"ensemble"``, the mean
+#: reproduction of the paper's MCCB over the leave-one-out subsets (:mod:`mccb.ensemble`).
+#: It is not an alpha objective: its members (and the model's own alpha) use the paper's.
+#: Measured by ``scripts/balance_study.py`` (nested leave-one-out on LASA and the three
+#: RAIL skills), it is the only variant tried with the lowest mean held-out SSE of every
+#: method on all four datasets and a median below the paper's on each; none of the
+#: alpha objectives above beat the paper's overall.
+DEFAULT_BALANCE = "ensemble"
 
 
 def balance(name: str, problem: BalanceProblem) -> AlphaSearchResult:
     """Run the balancing objective ``name`` (a key of :data:`BALANCES`, or ``"auto"``)."""
     key = DEFAULT_BALANCE if name == "auto" else name
+    if key == "ensemble":  # mccb.ensemble: its members, and the model's own alpha, use the paper's balance
+        key = PAPER_BALANCE
     if key not in BALANCES:
-        raise InvalidInputError(f"unknown balance {name!r}; choose one of auto, {', '.join(BALANCES)}")
+        raise InvalidInputError(f"unknown balance {name!r}; choose one of auto, ensemble, {', '.join(BALANCES)}")
     return problem.result(key)
 

@@ -7,11 +7,12 @@ exactly: ``"start"``, ``"goal"``, ``"via"`` and ``"bounds"`` (position bounds,
 and ``mccb run`` all build their methods from :data:`METHODS`; a new baseline is
 one class and one :func:`register_method` call.
 
-MCCB's own weighting is called ``"mccb"`` here and in every result file
-(w = alpha / beta, eqs. 17-21); :class:`mccb.MCCB` also accepts it as
-``weights="mccb"``, and keeps ``"auto"`` as an alias (saved models and older
-code use it). The five paper weightings share one encoding
-(:func:`fit_methods` fits it once).
+MCCB's own weighting is called ``"mccb"`` here and in every result file: the
+library's default balance (``weights="mccb"``, alias ``"auto"``; today the
+ensemble of :mod:`mccb.ensemble`). ``"mccb-paper"`` is the paper's balance
+(w = alpha / beta, eqs. 17-21, alpha by the least training error), so every
+table shows both. The paper's weightings share one encoding (:func:`fit_methods`
+fits it once).
 
 >>> sorted(METHODS)[:3]
 ['cartesian', 'dmp', 'laplacian']
@@ -173,7 +174,8 @@ def fit_methods(D: np.ndarray, methods: Sequence[str], via_nodes: Sequence[int])
     auto = base = None
     presets = [m for m in methods if METHODS[m].preset is not None]
     if presets:
-        first = "mccb" if "mccb" in presets else presets[0]
+        # the fit that runs the alpha search: the ensemble's (its own alpha is the paper's), else the paper's
+        first = next((m for m in ("mccb", "mccb-paper") if m in presets), presets[0])
         base = _fit(make_method(first), D, via_nodes)
         if "mccb" in presets:
             auto = base
@@ -210,5 +212,7 @@ def _dmp() -> Any:
 for _name, _label in (("cartesian", "Cartesian"), ("tangent", "Tangent"), ("laplacian", "Laplacian"),
                       ("uniform", "Uniform"), ("mccb", "MCCB")):
     register_method(_name, _mccb_factory(_name), _label, CONSTRAINTS, preset=_name)
+# the paper's balance, one model (alpha by the least training error), beside the default ("mccb": the ensemble)
+register_method("mccb-paper", _mccb_factory("paper"), "MCCB (paper's balance)", CONSTRAINTS, preset="paper")
 register_method("promp", _promp, "ProMP", {"start", "goal", "via"})
 register_method("dmp", _dmp, "DMP", {"start"})

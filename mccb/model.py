@@ -22,9 +22,11 @@ from typing import Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from mccb.balancing import BALANCES, DEFAULT_BALANCE, AlphaSearchResult, BalanceProblem, balance, scaling_factors
+from mccb.balancing import (BALANCES, DEFAULT_BALANCE, PAPER_BALANCE, AlphaSearchResult, BalanceProblem, balance,
+                            scaling_factors)
 from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
+from mccb.ensemble import ENSEMBLE, MIN_DEMONSTRATIONS, fit_members, mean_reproduction
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError, NotFittedError, SolverError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
@@ -34,11 +36,12 @@ from mccb.validation import check_positive_float, check_positive_int, check_via_
 
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
-#: The paper's five approaches (Sec. IV). "mccb" is MCCB, w = alpha / beta (eqs. 17-21), with
-#: alpha chosen by :data:`mccb.balancing.DEFAULT_BALANCE` (the best measured held out; today the
-#: paper's least training error). ``"paper"`` names the paper's balance whatever the default, and
-#: every other key of :data:`mccb.balancing.BALANCES` is accepted too (the variants measured by
-#: ``scripts/balance_study.py``).
+#: The paper's five approaches (Sec. IV). "mccb" is MCCB by :data:`mccb.balancing.DEFAULT_BALANCE`,
+#: the best measured held out: ``"ensemble"`` (:mod:`mccb.ensemble`), the mean reproduction of
+#: the paper's MCCB (w = alpha / beta, eqs. 17-21) over the leave-one-out subsets.
+#: ``"paper"`` names the paper's balance (one model, alpha by the least training error), and
+#: every key of :data:`mccb.balancing.BALANCES` is accepted too (the alpha objectives measured
+#: by ``scripts/balance_study.py``).
 PRESETS = ("cartesian", "tangent", "laplacian", "uniform", "mccb")
 #: Other names accepted for a preset: "auto" is "mccb" (saved models and older code use it).
 PRESET_ALIASES = {"auto": "mccb"}
@@ -139,10 +142,14 @@ class MCCB(BaseEstimator):
 
     Args:
         n_components: Gaussian components of each coordinate's GMM (paper: 5).
-        weights: ``"mccb"`` (alias ``"auto"``; MCCB: w = alpha / beta, eq. 17, alpha
-            chosen by :data:`mccb.balancing.DEFAULT_BALANCE`, today the paper's,
-            eqs. 19-21); ``"paper"``: the paper's balance by name, whatever the
-            default; another balance of :data:`mccb.balancing.BALANCES` (alpha
+        weights: ``"mccb"`` (alias ``"auto"``): the default balance,
+            :data:`mccb.balancing.DEFAULT_BALANCE`, today ``"ensemble"``: the mean
+            reproduction of the paper's MCCB fitted on each leave-one-out subset
+            (:mod:`mccb.ensemble`; the best held out on every dataset measured; with
+            fewer than 3 demonstrations the paper's MCCB alone); ``"paper"``: the
+            paper's balance, w = alpha / beta (eq. 17) with alpha by the least
+            training error (eqs. 19-21), one model; another balance of
+            :data:`mccb.balancing.BALANCES` (alpha
             objectives measured by ``scripts/balance_study.py``); one of the
             baselines ``"cartesian"`` (1, 0, 0), ``"tangent"`` (0, 1, 0),
             ``"laplacian"`` (0, 0, 1), ``"uniform"`` (1/3 each, no beta
@@ -168,6 +175,10 @@ class MCCB(BaseEstimator):
         encoding_: The per-coordinate GMR encodings and costs.
         mean_: (T, n) the Cartesian GMR mean.
         alpha_search_: Details of the alpha search (balances only, e.g. ``"mccb"``).
+        members_: The ensemble's members (``"ensemble"``: member j is the paper's MCCB
+            without demonstration j; ``reproduce`` returns their mean); empty for one model.
+            The ensemble's own ``encoding_``, ``alpha_`` and ``weights_`` are the paper's
+            balance on all demonstrations (for :meth:`cost`, :meth:`with_weights`).
         balance_: The balance that chose alpha (``"paper"``, ``"cv"``, ...), None for
             fixed weights.
     """
@@ -242,15 +253,20 @@ class MCCB(BaseEstimator):
         self.via_nodes_ = nodes[1:-1].copy()
         self.beta_ = scaling_factors(self.encoding_.costs, D)
         self._init_solvers()
+        self.members_: list[MCCB] = []
         preset = _preset_weights(self.weights, coords, self.beta_)
         if preset is None:  # a balance by name: "mccb", "paper", ...
+            name = _balance_name(str(self.weights))
             problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords),
                                      int(self.alpha_resolution))
-            result = balance(_balance_name(self.weights), problem)
+            # the ensemble keeps the paper's balance on all N for cost(), with_weights() and display
+            result = balance(PAPER_BALANCE if name == ENSEMBLE else name, problem)
             self.alpha_search_: AlphaSearchResult | None = result
-            self.balance_: str | None = _balance_name(str(self.weights))
+            self.balance_: str | None = name
             self.alpha_ = result.alpha
             self.weights_ = result.alpha / self.beta_
+            if name == ENSEMBLE and N >= MIN_DEMONSTRATIONS:
+                self.members_ = fit_members(self._member, D, nodes[1:-1])
         else:
             self.alpha_search_ = None
             self.balance_ = None
@@ -263,6 +279,11 @@ class MCCB(BaseEstimator):
         """The encoding of this model's hyper-parameters, for subsets of the demonstrations."""
         K, reg, seed, cap = int(self.n_components), float(self.reg_covar), self.random_state, self._em_cap()
         return lambda demos: encode(demos, coords, K, reg, seed, cap).costs
+
+    def _member(self) -> "MCCB":
+        """An unfitted member of the ensemble: this model's hyper-parameters, the paper's balance."""
+        return MCCB(self.n_components, PAPER_BALANCE, self.reg_covar, self.alpha_resolution, self.random_state,
+                    self.coordinates, self.max_em_samples)
 
     def _em_cap(self) -> int | None:
         return None if self.max_em_samples is None else int(self.max_em_samples)
@@ -280,10 +301,11 @@ class MCCB(BaseEstimator):
         """
         self._check_fitted()
         other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
-                     self.coordinates)
+                     self.coordinates, self.max_em_samples)
         other.encoding_, other.n_nodes_, other.n_dims_ = self.encoding_, self.n_nodes_, self.n_dims_
         other.via_nodes_, other.beta_ = self.via_nodes_, self.beta_
         other._init_solvers()
+        other.members_ = []
         preset = _preset_weights(weights, self._coordinates(), self.beta_)
         if preset is not None:
             other.alpha_search_, other.weights_, other.balance_ = None, preset, None
@@ -292,6 +314,11 @@ class MCCB(BaseEstimator):
         elif self.alpha_search_ is not None and getattr(self, "balance_", None) == _balance_name(weights):
             other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
             other.balance_ = self.balance_
+            other.members_ = list(self.members_)
+        elif (self.alpha_search_ is not None and getattr(self, "balance_", None) == ENSEMBLE
+              and _balance_name(weights) == PAPER_BALANCE):  # the ensemble's own alpha is the paper's
+            other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
+            other.balance_ = PAPER_BALANCE
         else:
             raise InvalidInputError(f"with_weights({weights!r}) needs the demonstrations: "
                                     f"fit MCCB(weights={weights!r}) on them instead")
@@ -350,6 +377,19 @@ class MCCB(BaseEstimator):
         self._check_fitted()
         points = self.constraints(start, goal, via)
         bounds = Bounds.from_user(lower, upper, max_step, self.n_nodes_, self.n_dims_)
+        if self.members_:  # the ensemble (mccb.ensemble): the mean of its members' reproductions
+            reports = []
+
+            def one(member: "MCCB") -> np.ndarray:
+                X = member.reproduce(start, goal, via, lower=lower, upper=upper, max_step=max_step)
+                reports.append(getattr(member, "last_solve_report", None) if bounds is not None else None)
+                return X
+
+            X = mean_reproduction(self.members_, points.nodes, points.values, one)
+            known = [r for r in reports if r is not None]
+            self.last_solve_report = (max(known, key=lambda r: r.relative_gap)
+                                      if bounds is not None and len(known) == len(reports) else None)
+            return X
         if bounds is None:
             return self._equality.solve(self.weights_, points.nodes, points.values)
         key = np.asarray(self.weights_, dtype=float).tobytes()
@@ -401,6 +441,8 @@ class MCCB(BaseEstimator):
         nodes, values = batch_points(starts, goals, via, self.n_nodes_, self.n_dims_)
         if len(values) == 0:
             return np.zeros((0, self.n_nodes_, self.n_dims_))
+        if self.members_:
+            return mean_reproduction(self.members_, nodes, values, lambda m: m.reproduce_batch(starts, goals, via))
         with single_threaded():
             return self._equality.solve(self.weights_, nodes, values)
 
@@ -423,7 +465,12 @@ class MCCB(BaseEstimator):
         from mccb.persistence import model_to_arrays
 
         self._check_fitted()
-        return model_to_arrays(self.get_params(deep=False), self._fitted_state())
+        arrays = model_to_arrays(self.get_params(deep=False), self._fitted_state())
+        if self.members_:  # the ensemble: each member's arrays under "members/<j>/"
+            arrays["n_members"] = np.array(len(self.members_))
+            for j, member in enumerate(self.members_):
+                arrays.update({f"members/{j}/{k}": v for k, v in member.to_arrays().items()})
+        return arrays
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], source: str = "arrays") -> "MCCB":
@@ -436,9 +483,29 @@ class MCCB(BaseEstimator):
         """
         from mccb.persistence import arrays_to_model
 
+        from mccb.exceptions import ModelFileError
+
         params, state = arrays_to_model(arrays, source)
         model = cls(**params)
         model._set_fitted_state(state)
+        if "n_members" in arrays:
+            n = np.asarray(arrays["n_members"])
+            if n.shape != () or n.dtype.kind not in "iu" or not MIN_DEMONSTRATIONS <= int(n) <= 10**6:
+                raise ModelFileError(f"{source}: field 'n_members' must be an integer >= {MIN_DEMONSTRATIONS}, "
+                                     f"got {n.tolist()!r}")
+            members = []
+            for j in range(int(n)):
+                prefix = f"members/{j}/"
+                sub = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+                if not sub:
+                    raise ModelFileError(f"{source}: ensemble member {j} is missing (fields {prefix}...)")
+                member = cls.from_arrays(sub, f"{source}, ensemble member {j}")
+                if (member.n_nodes_, member.n_dims_) != (model.n_nodes_, model.n_dims_):
+                    raise ModelFileError(f"{source}: ensemble member {j} has shape "
+                                         f"({member.n_nodes_}, {member.n_dims_}), the model ({model.n_nodes_}, "
+                                         f"{model.n_dims_})")
+                members.append(member)
+            model.members_ = members
         return model
 
     def _fitted_state(self) -> dict:
@@ -451,6 +518,7 @@ class MCCB(BaseEstimator):
         self.weights_, self.alpha_, self.beta_ = state["weights_"], state["alpha_"], state["beta_"]
         self.via_nodes_ = state["via_nodes_"]
         self.alpha_search_ = None
+        self.members_ = []
         self._init_solvers()
 
     def save(self, path: str | PathLike) -> None:
@@ -478,7 +546,7 @@ def _balance_name(weights) -> str | None:
         return None
     if PRESET_ALIASES.get(weights, weights) == "mccb":
         return DEFAULT_BALANCE
-    return weights if weights in BALANCES else None
+    return weights if weights in BALANCES or weights == ENSEMBLE else None
 
 
 def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
@@ -491,7 +559,7 @@ def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | No
     names = [c.name for c in coords]
     C = len(coords)
     if isinstance(weights, str):
-        if PRESET_ALIASES.get(weights, weights) == "mccb" or weights in BALANCES:
+        if PRESET_ALIASES.get(weights, weights) == "mccb" or weights in BALANCES or weights == ENSEMBLE:
             return None
         if weights == "uniform":
             return np.full(C, 1.0 / C)
