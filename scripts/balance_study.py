@@ -53,7 +53,7 @@ FIXED = ("cartesian", "tangent", "laplacian", "uniform")
 BASELINES = ("promp", "dmp")
 #: Alpha objectives on the paper's encoding (5 components per coordinate).
 VARIANTS = tuple(BALANCES)
-ROWS = (*FIXED, *VARIANTS, "paper-k", *BASELINES)
+ROWS = (*FIXED, *VARIANTS, "paper-k")
 
 
 #: Study-only variant (not in the library: too slow to fit, ~100 trial GMM fits):
@@ -113,8 +113,103 @@ def fit_paper_k(train: np.ndarray, via_nodes) -> tuple[MCCB, tuple[int, ...]]:
     return model.with_weights(problem.result("paper").alpha / model.beta_), Ks
 
 
+# --------------------------------------------------------------------------
+# Study-only variants, round 2 (issue 11): ensembles of reproductions, covariance
+# ridge, restricted paper-k. Each is a function (train, via_nodes, cache) -> reproducer;
+# ``cache`` shares the fitted members of one training fold between variants (a fresh
+# dict for the fit-time measurement, so each time counts every fit its variant needs).
+# --------------------------------------------------------------------------
+
+#: Largest constraint error an ensemble may make (metres / LASA units), checked on every reproduction.
+CONSTRAINT_TOL = 1e-8
+
+
+class Ensemble:
+    """The convex combination :math:`X = \\sum_m c_m X_r^{(m)}` of members' reproductions.
+
+    Each member meets the start, goal and via points exactly, so their convex
+    combination does too (the constraints are affine); :meth:`reproduce` checks it.
+    """
+
+    def __init__(self, members, coefs=None):
+        self.members = list(members)
+        c = np.full(len(self.members), 1.0 / len(self.members)) if coefs is None else np.asarray(coefs, float)
+        assert np.all(c >= 0) and abs(c.sum() - 1.0) < 1e-12, c
+        self.coefs = c
+
+    def reproduce(self, start, goal, via=None):
+        X = sum(c * m.reproduce(start, goal, via) for c, m in zip(self.coefs, self.members))
+        err = max(np.max(np.abs(X[0] - start)), np.max(np.abs(X[-1] - goal)),
+                  max((np.max(np.abs(X[k] - v)) for k, v in (via or {}).items()), default=0.0))
+        assert err < CONSTRAINT_TOL, f"ensemble constraint error {err:.3g}"
+        return X
+
+
+def _paper_model(train, via_nodes, cache, K=N_COMPONENTS, reg=1e-6):
+    """MCCB(weights="paper") with K components and ridge ``reg``, fitted once per fold."""
+    key = ("paper", K, reg)
+    if key not in cache:
+        cache[key] = MCCB(n_components=K, weights="paper", reg_covar=reg, random_state=0).fit(
+            train, via_nodes=list(via_nodes))
+    return cache[key]
+
+
+def _uniform_of(model):
+    return model.with_weights("uniform")
+
+
+def _top_grid(train, via_nodes, cache, m=5, K=N_COMPONENTS):
+    """The m grid alphas (and the uniform point) of least training SSE, as models."""
+    from mccb.balancing import simplex_grid
+
+    base = _paper_model(train, via_nodes, cache, K)
+    nodes = _balancing_nodes(via_nodes, train.shape[1])
+    problem = BalanceProblem(train, nodes, base._equality, base.beta_, lambda d: None, int(base.alpha_resolution))
+    grid = np.vstack([simplex_grid(len(base.beta_), int(base.alpha_resolution)), problem.uniform_alpha])
+    err = np.array([np.sum(problem.training_errors(a)) for a in grid])
+    return [base.with_weights(a / base.beta_) for a in grid[np.argsort(err)[:m]]], np.sort(err)[:m]
+
+
+def _paper_k(train, via_nodes, cache, candidates):
+    key = ("paper-k", tuple(candidates))
+    if key not in cache:
+        from mccb.balancing import scaling_factors
+        from mccb.model import Encoding, encode
+
+        model = MCCB(n_components=N_COMPONENTS, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
+        coords = model._coordinates()
+        Ks = select_components(train, coords, candidates)
+        parts = [encode(train, [c], K, 1e-6, 0) for c, K in zip(coords, Ks)]
+        model.encoding_ = Encoding(costs=tuple(p.costs[0] for p in parts), gmms=tuple(p.gmms[0] for p in parts))
+        model.beta_ = scaling_factors(model.encoding_.costs, train)
+        model._init_solvers()
+        nodes = _balancing_nodes(via_nodes, train.shape[1])
+        problem = BalanceProblem(train, nodes, model._equality, model.beta_, lambda d: None,
+                                 int(model.alpha_resolution))
+        cache[key] = model.with_weights(problem.result("paper").alpha / model.beta_)
+    return cache[key]
+
+
+STUDY: dict = {
+    # the paper's alpha and uniform weights, one encoding (K = 5), reproductions averaged
+    "ens-pu": lambda D, v, c: Ensemble([_paper_model(D, v, c), _uniform_of(_paper_model(D, v, c))]),
+    # the 5 best grid alphas of the paper's search, reproductions averaged
+    "ens-top5": lambda D, v, c: Ensemble(_top_grid(D, v, c, 5)[0]),
+    # the paper's MCCB at K = 3..7 components, reproductions averaged
+    "ens-k37": lambda D, v, c: Ensemble([_paper_model(D, v, c, K) for K in (3, 4, 5, 6, 7)]),
+    "ens-k456": lambda D, v, c: Ensemble([_paper_model(D, v, c, K) for K in (4, 5, 6)]),
+    # the paper's MCCB with a larger covariance ridge (GMM and GMR, relative to each axis' variance)
+    "reg-1e-4": lambda D, v, c: _paper_model(D, v, c, reg=1e-4),
+    "reg-1e-3": lambda D, v, c: _paper_model(D, v, c, reg=1e-3),
+    "reg-1e-2": lambda D, v, c: _paper_model(D, v, c, reg=1e-2),
+    # paper-k with K among {4, 5, 6} only
+    "paper-k456": lambda D, v, c: _paper_k(D, v, c, (4, 5, 6)),
+}
+
+
 def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
     """Every method fitted on ``train`` only; returns (reproducers, alphas of the balances)."""
+    cache: dict = {}
     base = MCCB(n_components=N_COMPONENTS, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
     nodes = _balancing_nodes(via_nodes, train.shape[1])
     problem = BalanceProblem(train, nodes, base._equality, base.beta_, base._encoder(base._coordinates()),
@@ -122,6 +217,9 @@ def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
     fitted = {m: base.with_weights(m) for m in FIXED}
     alphas = {}
     for v in variants:
+        if v in STUDY:
+            fitted[v] = STUDY[v](train, via_nodes, cache)
+            continue
         if v == K_VARIANT:
             fitted[v], Ks = fit_paper_k(train, via_nodes)
             alphas[v] = np.asarray(fitted[v].alpha_)
@@ -172,7 +270,10 @@ def fit_times(variants=VARIANTS, repeat: int = 3) -> dict[str, float]:
             times = []
             for _ in range(repeat):
                 t0 = time.perf_counter()
-                MCCB(n_components=N_COMPONENTS, weights=v, random_state=0).fit(D, via_nodes=[31, 64])
+                if v in STUDY:
+                    STUDY[v](D, (31, 64), {})
+                else:
+                    MCCB(n_components=N_COMPONENTS, weights=v, random_state=0).fit(D, via_nodes=[31, 64])
                 times.append(time.perf_counter() - t0)
             out[v] = statistics.median(times)
     return out
@@ -185,7 +286,9 @@ def main() -> int:
     ap.add_argument("--datasets", default=",".join(DATASETS))
     ap.add_argument("--protocols", default="train,loo")
     ap.add_argument("--variants", default=",".join(VARIANTS),
-                    help=f"balances to run (default: all of the library's; {K_VARIANT!r} is study-only and slow)")
+                    help=f"balances to run (default: all of the library's; {K_VARIANT!r} is study-only and slow; "
+                         f"study-only: {', '.join(STUDY)})")
+    ap.add_argument("--no-times", action="store_true", help="skip the fit-time measurement")
     args = ap.parse_args()
     datasets = [d for d in args.datasets.split(",") if d]
     protocols = [p for p in args.protocols.split(",") if p]
@@ -209,7 +312,8 @@ def main() -> int:
         print(f"\n## protocol {p}\n")
         print("| method | " + " | ".join(datasets) + " |")
         print("|---|" + "---:|" * len(datasets))
-        rows = [m for m in ROWS if all((d, p, m) in sse for d in datasets)]
+        order = (*ROWS, *STUDY, *BASELINES)
+        rows = [m for m in order if all((d, p, m) in sse for d in datasets)]
         for m in rows:
             cells = []
             for d in datasets:
@@ -219,7 +323,7 @@ def main() -> int:
                 cells.append(f"{mark}{np.mean(v):.4g}{mark} / {np.median(v):.4g}")
             print(f"| {m} | " + " | ".join(cells) + " |")
 
-    times = fit_times(tuple(v for v in variants if v != K_VARIANT))
+    times = {} if args.no_times else fit_times(tuple(v for v in variants if v != K_VARIANT))
     print("\nfit time on RAIL picking (6 x 100 x 3, via nodes 31, 64; median of 3, one BLAS thread):")
     for v, t in times.items():
         print(f"  {v:14s} {t:7.3f} s")
