@@ -204,6 +204,20 @@ STUDY: dict = {
     "reg-1e-2": lambda D, v, c: _paper_model(D, v, c, reg=1e-2),
     # paper-k with K among {4, 5, 6} only
     "paper-k456": lambda D, v, c: _paper_k(D, v, c, (4, 5, 6)),
+    # wider / other K ranges of the K ensemble
+    "ens-k28": lambda D, v, c: Ensemble([_paper_model(D, v, c, K) for K in range(2, 9)]),
+    "ens-k39": lambda D, v, c: Ensemble([_paper_model(D, v, c, K) for K in range(3, 10)]),
+    # the K ensemble with a larger ridge
+    "ens-k37-r1e-2": lambda D, v, c: Ensemble([_paper_model(D, v, c, K, 1e-2) for K in (3, 4, 5, 6, 7)]),
+    "ens-k37-r1e-4": lambda D, v, c: Ensemble([_paper_model(D, v, c, K, 1e-4) for K in (3, 4, 5, 6, 7)]),
+    # K ensemble and ridge ensemble together: K 3..7 at ridge 1e-6 and 1e-2
+    "ens-k37-r2": lambda D, v, c: Ensemble([_paper_model(D, v, c, K, r) for K in (3, 4, 5, 6, 7)
+                                            for r in (1e-6, 1e-2)]),
+    # the K ensemble plus paper-k456
+    "ens-k37-pk": lambda D, v, c: Ensemble([*(_paper_model(D, v, c, K) for K in (3, 4, 5, 6, 7)),
+                                            _paper_k(D, v, c, (4, 5, 6))]),
+    # bagging of reproductions: the paper's MCCB fitted on each leave-one-out subset of the training fold
+    "ens-bag": lambda D, v, c: Ensemble([_paper_model(np.delete(D, j, axis=0), v, {}) for j in range(len(D))]),
 }
 
 
