@@ -218,6 +218,15 @@ STUDY: dict = {
                                             _paper_k(D, v, c, (4, 5, 6))]),
     # bagging of reproductions: the paper's MCCB fitted on each leave-one-out subset of the training fold
     "ens-bag": lambda D, v, c: Ensemble([_paper_model(np.delete(D, j, axis=0), v, {}) for j in range(len(D))]),
+    # bagging plus the model of the whole training fold
+    "ens-bag-full": lambda D, v, c: Ensemble([_paper_model(D, v, c),
+                                              *(_paper_model(np.delete(D, j, axis=0), v, {}) for j in range(len(D)))]),
+    # bagging with diverse GMM sizes: subset j gets K = (4, 5, 6)[j mod 3]
+    "ens-bag-k": lambda D, v, c: Ensemble([_paper_model(np.delete(D, j, axis=0), v, {}, (4, 5, 6)[j % 3])
+                                           for j in range(len(D))]),
+    # bagging with the K ensemble 4..6 inside each subset (3 N fits)
+    "ens-bag-k456": lambda D, v, c: Ensemble([_paper_model(np.delete(D, j, axis=0), v, {}, K)
+                                              for j in range(len(D)) for K in (4, 5, 6)]),
 }
 
 
