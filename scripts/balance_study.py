@@ -154,6 +154,12 @@ def _paper_model(train, via_nodes, cache, K=N_COMPONENTS, reg=1e-6):
     return cache[key]
 
 
+def _with_alpha(train, via_nodes, alpha, K=N_COMPONENTS):
+    """MCCB on ``train`` with the given preferential weights: w = alpha / beta of this encoding."""
+    base = MCCB(n_components=K, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
+    return base.with_weights(np.asarray(alpha) / base.beta_)
+
+
 def _uniform_of(model):
     return model.with_weights("uniform")
 
@@ -221,6 +227,9 @@ STUDY: dict = {
     # bagging plus the model of the whole training fold
     "ens-bag-full": lambda D, v, c: Ensemble([_paper_model(D, v, c),
                                               *(_paper_model(np.delete(D, j, axis=0), v, {}) for j in range(len(D)))]),
+    # bagging, every subset's encoding with the whole fold's paper alpha (w_j = alpha / beta_j): one alpha search
+    "ens-bag-a": lambda D, v, c: Ensemble([_with_alpha(np.delete(D, j, axis=0), v, _paper_model(D, v, c).alpha_)
+                                           for j in range(len(D))]),
     # bagging with diverse GMM sizes: subset j gets K = (4, 5, 6)[j mod 3]
     "ens-bag-k": lambda D, v, c: Ensemble([_paper_model(np.delete(D, j, axis=0), v, {}, (4, 5, 6)[j % 3])
                                            for j in range(len(D))]),
