@@ -22,6 +22,16 @@ Usage::
 
 ``--out`` keeps the per-demonstration SSEs and every alpha (``sse.csv``,
 ``alphas.csv``) for a closer look.
+
+Round 2 (:data:`STUDY`, study-only): ensembles of reproductions (a convex
+combination of feasible reproductions meets every start, goal and via point
+exactly; :class:`Ensemble` asserts it on every reproduction), a larger covariance
+ridge, paper-k over K in {4, 5, 6}, and bagging (``ens-bag``: the mean reproduction
+of the paper's MCCB fitted on each leave-one-out subset of the training fold,
+:class:`mccb.ensemble.BaggedMCCB`). The full table::
+
+    V=paper,$(python -c "import sys; sys.path.insert(0, 'scripts'); import balance_study as b; print(','.join(b.STUDY))")
+    nice -n 19 python scripts/balance_study.py --workers 1 --protocols loo,train --variants $V --out /tmp/bal2
 """
 
 from __future__ import annotations
