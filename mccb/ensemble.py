@@ -33,9 +33,11 @@ pressing   0.0647 / 0.0400     0.0803 / 0.0524     DMP 0.0709
 pushing    0.1041 / 0.1024     0.1226 / 0.1075     ProMP 0.2649
 =========  ==================  ==================  ============================
 
-With fewer than :data:`MIN_DEMONSTRATIONS` demonstrations there is no subset to
-encode (a GMM over one demonstration has no spread), and the model is the
-paper's MCCB alone. Fitting costs N + 1 paper fits: 0.5 s for six
+With fewer than :data:`MIN_DEMONSTRATIONS` demonstrations the model is the
+paper's MCCB alone: the wins above are measured with 6 and 7 demonstrations
+(members of 5 and 6), and members of two or three demonstrations estimate their
+GMMs' spread from too few samples (with 3 pressing demonstrations from
+``mccb sim demonstrate``, the ensemble failed a new scene the paper's model passed). Fitting costs N + 1 paper fits: 0.5 s for six
 demonstrations of 100 nodes.
 """
 
@@ -49,8 +51,8 @@ __all__ = ["ENSEMBLE", "MIN_DEMONSTRATIONS", "fit_members", "mean_reproduction"]
 
 #: The balance name of the ensemble (``MCCB(weights="ensemble")``).
 ENSEMBLE = "ensemble"
-#: Fewest demonstrations for an ensemble: each leave-one-out subset needs two.
-MIN_DEMONSTRATIONS = 3
+#: Fewest demonstrations for an ensemble (members of four or more; see the module doc).
+MIN_DEMONSTRATIONS = 5
 
 
 def fit_members(make_member: Callable[[], Any], D: np.ndarray, via_nodes: Sequence[int]) -> list[Any]:

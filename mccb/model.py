@@ -146,7 +146,7 @@ class MCCB(BaseEstimator):
             :data:`mccb.balancing.DEFAULT_BALANCE`, today ``"ensemble"``: the mean
             reproduction of the paper's MCCB fitted on each leave-one-out subset
             (:mod:`mccb.ensemble`; the best held out on every dataset measured; with
-            fewer than 3 demonstrations the paper's MCCB alone); ``"paper"``: the
+            fewer than 5 demonstrations the paper's MCCB alone); ``"paper"``: the
             paper's balance, w = alpha / beta (eq. 17) with alpha by the least
             training error (eqs. 19-21), one model; another balance of
             :data:`mccb.balancing.BALANCES` (alpha

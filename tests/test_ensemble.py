@@ -87,17 +87,18 @@ def test_saved_and_loaded_with_its_members(tmp_path, bagged):
     with pytest.raises(mccb.ModelFileError, match="ensemble member 2.*cartesian/mean"):
         mccb.MCCB.from_arrays(arrays, "tampered")
     arrays = bagged.to_arrays()
-    arrays["n_members"] = np.array(1)
+    arrays["n_members"] = np.array(2)
     with pytest.raises(mccb.ModelFileError, match="n_members"):
         mccb.MCCB.from_arrays(arrays, "tampered")
 
 
-def test_two_demonstrations_give_the_papers_model_and_bad_input_is_rejected(picking_demos, bagged):
-    two = mccb.MCCB().fit(picking_demos[:2])  # no leave-one-out subset to encode: the paper's MCCB alone
-    paper = mccb.MCCB(weights="paper").fit(picking_demos[:2])
+def test_few_demonstrations_give_the_papers_model_and_bad_input_is_rejected(picking_demos, bagged):
+    two = mccb.MCCB().fit(picking_demos[:4])  # members of three would be too weak: the paper's MCCB alone
+    paper = mccb.MCCB(weights="paper").fit(picking_demos[:4])
     assert two.members_ == []
     np.testing.assert_array_equal(two.reproduce(picking_demos[0, 0], picking_demos[0, -1]),
                                   paper.reproduce(picking_demos[0, 0], picking_demos[0, -1]))
+    assert len(mccb.MCCB().fit(picking_demos[:5]).members_) == 5
     with pytest.raises(mccb.NotFittedError, match="fit"):
         mccb.MCCB().reproduce(np.zeros(3), np.ones(3))
     with pytest.raises(mccb.InvalidInputError):
