@@ -6,7 +6,10 @@ Six demonstrations of RAIL picking, resampled to T nodes by :func:`mccb.preproce
 memory (tracemalloc: every numpy allocation) of
 
 * ``preprocess`` (resample, DTW-align, smooth);
-* ``fit(weights="auto")`` (GMMs, beta, the alpha search);
+* ``fit(weights="paper")``: one model (GMMs, beta, the alpha search), the model the
+  solver rows below use;
+* ``fit(weights="auto")``: the default, the leave-one-out ensemble of
+  :mod:`mccb.ensemble` (N + 1 paper fits);
 * ``reproduce`` with new via nodes (the banded factorisation included);
 * ``reproduce`` with bounds: a lower bound lifting the path between the picks by
   1 cm and ``max_step`` at 0.8 of the free path's largest step
@@ -50,7 +53,7 @@ from mccb.threads import single_threaded
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_core import fresh_cvxpy_reproduction  # noqa: E402  (the reference of bench_core.py)
 
-STAGES = ("preprocess", "fit", "reproduce", "bounded")
+STAGES = ("preprocess", "fit", "fit_ensemble", "reproduce", "bounded")
 
 
 CPU: dict[int, dict[str, float]] = {}  # T -> stage -> median CPU seconds of this process
@@ -129,9 +132,12 @@ def main() -> int:
         via_nodes = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
         t_pre, D = timed(lambda: mccb.preprocess(raw, n_nodes=T), rep, (T, "preprocess"))
         m_pre = peak_memory(lambda: mccb.preprocess(raw, n_nodes=T))
-        fit = lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes)  # noqa: E731
+        fit = lambda: mccb.MCCB(weights="paper", random_state=0).fit(D, via_nodes=via_nodes)  # noqa: E731
         t_fit, model = timed(fit, max(1, rep // 2), (T, "fit"))
         m_fit = peak_memory(fit)
+        fit_ens = lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes)  # noqa: E731
+        t_ens, _ = timed(fit_ens, 1, (T, "fit_ensemble"))
+        m_ens = peak_memory(fit_ens)
         start, goal = D[0, 0], D[0, -1]
         new_via = {round(0.5 * (T - 1)): D[1, round(0.5 * (T - 1))]}
 
@@ -151,7 +157,7 @@ def main() -> int:
         t_bnd, Xb = timed(bounded, 3 if T <= 3000 else 1)
         report = model.last_solve_report
         m_bnd = peak_memory(bounded)
-        for s, t, mem in zip(STAGES, (t_pre, t_fit, t_rep, t_bnd), (m_pre, m_fit, m_rep, m_bnd)):
+        for s, t, mem in zip(STAGES, (t_pre, t_fit, t_ens, t_rep, t_bnd), (m_pre, m_fit, m_ens, m_rep, m_bnd)):
             times[s].append(t)
             mems[s].append(mem)
         notes.append(f"T={T}: alpha search {model.alpha_search_.n_evaluations} evaluations; bounded: "
@@ -200,7 +206,8 @@ def main() -> int:
             ref_lines.append(f"  reproduce_batch, T=100, B={B}: {t_batch / B * 1e6:.2f} us per trajectory; fresh "
                              f"cvxpy problem per call {t_fresh * 1e3:.2f} ms -> {ratios['batch']:.0f}x (target >= 1000x)")
         print(f"  T={T:>6} done: preprocess {t_pre:.3f} s (CPU {CPU[T]['preprocess']:.3f} s), fit {t_fit:.3f} s "
-              f"(CPU {CPU[T]['fit']:.3f} s), reproduce {t_rep * 1e3:.2f} ms, bounded {t_bnd * 1e3:.1f} ms", flush=True)
+              f"(CPU {CPU[T]['fit']:.3f} s), ensemble fit {t_ens:.3f} s, reproduce {t_rep * 1e3:.2f} ms, "
+              f"bounded {t_bnd * 1e3:.1f} ms", flush=True)
 
     print()
     head = "".join(f"{'T=' + format(T, ','):>20}" for T in sizes)
@@ -222,9 +229,12 @@ def main() -> int:
     if 10000 in sizes:
         k = sizes.index(10000)
         pre_ok, fit_ok = times["preprocess"][k] < 1.0, times["fit"][k] < 2.0
-        ok &= pre_ok and fit_ok
+        ens_ok = times["fit_ensemble"][k] < 2.0
+        ok &= pre_ok and fit_ok and ens_ok
         print(f"\n  T=10,000: preprocess {times['preprocess'][k]:.3f} s (target < 1 s: {'met' if pre_ok else 'MISSED'}), "
-              f"fit {times['fit'][k]:.3f} s (target < 2 s: {'met' if fit_ok else 'MISSED'})")
+              f"fit(weights='paper') {times['fit'][k]:.3f} s (target < 2 s: {'met' if fit_ok else 'MISSED'}), "
+              f"fit(weights='auto'), the ensemble, {times['fit_ensemble'][k]:.3f} s "
+              f"(target < 2 s: {'met' if ens_ok else 'MISSED'})")
     ok &= ratios.get("bounded", 10) >= 10 and ratios.get("batch", 1000) >= 1000
     load1 = os.getloadavg()
     print(f"  load average at the end {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
