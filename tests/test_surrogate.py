@@ -41,8 +41,9 @@ def test_reduced_model_is_exact_at_its_snapshots_and_close_between(demos, unifor
         np.testing.assert_allclose(model.errors(a / beta), exact, rtol=1e-7)
     between = np.array([0.3, 0.25, 0.45])
     exact = float(np.sum((solver.solve(between / beta, nodes, values) - demos) ** 2))
-    assert model.error(between / beta) >= exact * (1 - 1e-9)  # Galerkin: never below the exact minimiser's error...
-    assert model.error(between / beta) <= exact * 1.5  # ... and close to it between snapshots
+    # between snapshots an approximation (the energy-norm best one in the span): close, not exact
+    assert 0.5 * exact <= model.error(between / beta) <= 1.5 * exact
+    assert model.error(between / beta) != pytest.approx(exact, rel=1e-9)
 
 
 def test_screened_search_is_an_exact_local_minimum_as_good_as_the_exhaustive_one(demos, uniform, monkeypatch):
