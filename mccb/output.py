@@ -239,7 +239,8 @@ class RunFolder:
         force: Replace an earlier run (``--force``).
         planned: Names the run is going to write (known in advance).
         patterns: Glob patterns of names it may write that are not known in advance
-            (e.g. ``*_boxplots.png``); an earlier run's matches count as its files.
+            (e.g. ``*_boxplots.png``, or ``cells/*/*/*`` for files in sub-folders); an earlier
+            run's matches count as its files.
         command: Recorded in the manifest.
         option: The option that named the folder, for messages.
         inputs: Files the run reads; refused if the run would replace or remove one.
@@ -337,10 +338,16 @@ class RunFolder:
         manifest = read_manifest(self.out)
         names = set(manifest["files"]) if manifest else set()
         names.update(n for n in self.planned if (self.out / n).exists() and _inside(self.out, self.out / n))
-        if self.patterns:
+        top = [pat for pat in self.patterns if "/" not in pat]
+        if top:
             for p in self.out.iterdir():
-                if any(fnmatch.fnmatch(p.name, pat) for pat in self.patterns) and not p.name.startswith("."):
+                if any(fnmatch.fnmatch(p.name, pat) for pat in top) and not p.name.startswith("."):
                     names.add(p.name)
+        for pat in (pat for pat in self.patterns if "/" in pat):  # e.g. "cells/*/*/*": files in sub-folders
+            for p in self.out.glob(pat):
+                rel = p.relative_to(self.out)
+                if p.is_file() and not any(part.startswith(".") for part in rel.parts):
+                    names.add(rel.as_posix())
         return sorted(n for n in names if (self.out / n).exists())
 
     # -- writing ----------------------------------------------------------------------------

@@ -13,6 +13,8 @@ DESCRIPTION = ("For each skill and method (the five MCCB weightings, ProMP, DMP)
                "reproduce in K new scenes, track in MuJoCo, and tabulate task success and via-point hits "
                "(benchmark.csv, benchmark.md in --out).")
 FILES = ("benchmark.csv", "benchmark.md", "report.html")
+#: The per-cell files (scene reports, the first failing scene's video and trace, each cell's page).
+CELLS = "cells/*/*/*"
 
 
 def _methods() -> list[str]:
@@ -50,7 +52,9 @@ def run(args: argparse.Namespace) -> int:
     validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers, args.executor,
              args.address)
     limits = limits_of(args)
-    with RunFolder(args.out, args.force, planned=FILES, command="mccb benchmark sim") as out:
+    # the cells' files (cells/<skill>/<method>/...): any found there count as an earlier run's, so they
+    # are replaced only with --force, never silently
+    with RunFolder(args.out, args.force, planned=FILES, patterns=(CELLS,), command="mccb benchmark sim") as out:
         # The workers write the cells (cells/<skill>/<method>/) into the staging folder; it is
         # moved into --out and recorded in the manifest only when everything is written.
         with out.staging() as staging, tqdm(total=len(args.skills) * len(args.methods), desc="benchmark",
