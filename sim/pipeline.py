@@ -226,7 +226,10 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
         "skill": skill,
         "demonstrations": {"source": data.source, "count": len(data.raw), "duration_s": round(data.duration, 4),
                            "via_nodes": data.via_nodes, "n_nodes": N_NODES},
-        "weights": {"alpha": model.alpha_.tolist(), "beta": model.beta_.tolist(), "w": model.weights_.tolist()},
+        # the balance's alpha, beta, w; for the ensemble (mccb.ensemble) the paper's balance on all the
+        # demonstrations, the reproductions being the mean of its leave-one-out members
+        "weights": {"alpha": model.alpha_.tolist(), "beta": model.beta_.tolist(), "w": model.weights_.tolist(),
+                    "balance": model.balance_, "members": len(model.members_)},
         "n_scenes": n_scenes,
         "seed": seed,
         "prop_range_m": prop_range,
@@ -259,6 +262,7 @@ def summary_table(report: dict[str, Any]) -> str:
             rows.append(format_failed(r, indent="       failed "))
     w = report["weights"]
     rows.append(f"success rate {report['success_rate']:.0%} over {report['n_scenes']} new scenes; "
-                f"alpha = {np.round(w['alpha'], 3).tolist()}, w = {np.round(w['w'], 3).tolist()}; "
+                f"alpha = {np.round(w['alpha'], 3).tolist()}, w = {np.round(w['w'], 3).tolist()}"
+                + (f" (the mean of {w['members']} leave-one-out models)" if w.get("members") else "") + "; "
                 f"{report['timings_s']['total']:.1f} s")
     return "\n".join(rows)
