@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     docs.mkdir(parents=True, exist_ok=True)
     code = sim_main(["run", "picking", "--demos", str(Path(args.rail_dir) / "subject_5_picking.mat"),
                      "--scenes", str(args.scenes), "--out", str(out), "--force"])
-    if code != 0:
+    if code not in (0, 1):  # 1: a scene failed its verdict, which is what this figure shows
         return code
     shot = screenshot(out / "report.html", docs / "report.png")
     import imageio.v3 as iio
