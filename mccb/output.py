@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fnmatch
 import json
 import os
 import shutil
@@ -338,12 +337,7 @@ class RunFolder:
         manifest = read_manifest(self.out)
         names = set(manifest["files"]) if manifest else set()
         names.update(n for n in self.planned if (self.out / n).exists() and _inside(self.out, self.out / n))
-        top = [pat for pat in self.patterns if "/" not in pat]
-        if top:
-            for p in self.out.iterdir():
-                if any(fnmatch.fnmatch(p.name, pat) for pat in top) and not p.name.startswith("."):
-                    names.add(p.name)
-        for pat in (pat for pat in self.patterns if "/" in pat):  # e.g. "cells/*/*/*": files in sub-folders
+        for pat in self.patterns:  # "*_boxplots.png", "cells/*/*/*": files, none hidden
             for p in self.out.glob(pat):
                 rel = p.relative_to(self.out)
                 if p.is_file() and not any(part.startswith(".") for part in rel.parts):
