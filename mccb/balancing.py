@@ -140,47 +140,58 @@ def search_alpha(
         tolerance: Smallest pattern-search step.
     """
     beta = np.asarray(beta, dtype=float)
-    values = demos[:, nodes, :]
-    cache: dict[bytes, float] = {}
-    last: dict[str, np.ndarray] = {}
-
-    def error(alpha: np.ndarray) -> float:
-        key = np.asarray(alpha, dtype=float).tobytes()
-        if key not in cache:
-            try:
-                X = solver.solve(alpha / beta, nodes, values)
-            except InfeasibleProblemError:
-                cache[key] = np.inf
-                return np.inf
-            last["X"] = X
-            cache[key] = float(np.sum((X - demos) ** 2))
-        return cache[key]
-
+    error = _ExactError(solver, beta, demos, nodes)
     # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
     # result is never worse than the paper's "uniform" baseline either.
     grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
     if solver.n_nodes * solver.n_dims > EXACT_SEARCH_UNKNOWNS:
-        return _surrogate_search(solver, beta, demos, nodes, grid, resolution, tolerance, error, cache, last)
+        return _surrogate_search(error, grid, resolution, tolerance)
     errors = np.array([error(a) for a in grid])
     best = int(np.argmin(errors))
     alpha, best_error = grid[best].copy(), float(errors[best])
     grid_error = best_error
     alpha, best_error = _pattern_search(error, alpha, best_error, 0.5 / resolution, tolerance)
-    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=len(cache))
+    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved)
 
 
-def _surrogate_search(solver, beta, demos, nodes, grid, resolution, tolerance, error, cache, last,
+class _ExactError:
+    """The demonstrations' total reproduction SSE at alpha (eq. 19), each alpha solved once.
+
+    ``error(alpha, learn=f)`` also hands a newly solved (N, T, n) reproduction to ``f``.
+    """
+
+    def __init__(self, solver: EqualitySolver, beta: np.ndarray, demos: np.ndarray, nodes: np.ndarray) -> None:
+        self.solver, self.beta, self.demos, self.nodes = solver, beta, demos, nodes
+        self.values = demos[:, nodes, :]
+        self._cache: dict[bytes, float] = {}
+
+    @property
+    def n_solved(self) -> int:
+        return len(self._cache)
+
+    def __call__(self, alpha: np.ndarray, learn: Callable[[np.ndarray], object] | None = None) -> float:
+        key = np.asarray(alpha, dtype=float).tobytes()
+        if key not in self._cache:
+            try:
+                X = self.solver.solve(alpha / self.beta, self.nodes, self.values)
+            except InfeasibleProblemError:
+                self._cache[key] = np.inf
+                return np.inf
+            self._cache[key] = float(np.sum((X - self.demos) ** 2))
+            if learn is not None:
+                learn(X)
+        return self._cache[key]
+
+
+def _surrogate_search(error: _ExactError, grid: np.ndarray, resolution: int, tolerance: float,
                       max_rounds: int = 4) -> AlphaSearchResult:
     """The alpha search of :func:`search_alpha` on a reduced model, polished exactly (long demonstrations)."""
-    model = ReducedSSE(solver.costs, demos, nodes)
+    beta = error.beta
+    model = ReducedSSE(error.solver.costs, error.demos, error.nodes)
     n_surrogate = 0
 
     def exact_and_learn(alpha: np.ndarray) -> float:
-        last.pop("X", None)
-        e = error(alpha)
-        if "X" in last:  # a new exact solution: into the basis
-            model.add(last["X"])
-        return e
+        return error(alpha, learn=model.add)  # a new exact solution goes into the basis
 
     def surrogate(alpha: np.ndarray) -> float:
         nonlocal n_surrogate
@@ -204,7 +215,7 @@ def _surrogate_search(solver, beta, demos, nodes, grid, resolution, tolerance, e
             break
         a_s = a_new
     alpha, best_error = _pattern_search(error, alpha, best_error, 8 * tolerance, tolerance)
-    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=len(cache),
+    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved,
                              method="surrogate", n_surrogate_evaluations=n_surrogate)
 
 

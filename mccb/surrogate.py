@@ -116,6 +116,7 @@ class ReducedSSE:
         self._A = A
         self._B = np.concatenate([self._B, np.stack([new.T @ r for r in self._rhs])], axis=1)
         self._c = np.concatenate([self._c, new.T @ self._d])
+        self._out_of_span = np.maximum(self._dd - np.sum(self._c**2, axis=0), 0.0)  # |(I - QQ^T) d_j|^2
         self._Q = np.hstack([Q, new])
         return m
 
@@ -131,8 +132,7 @@ class ReducedSSE:
             Y = cho_solve(cho_factor(M, lower=True, check_finite=False), R, check_finite=False)
         except (LinAlgError, ValueError):
             return np.full(J, np.inf)
-        out_of_span = np.maximum(self._dd - np.sum(self._c**2, axis=0), 0.0)
-        return np.sum((Y - self._c) ** 2, axis=0) + out_of_span
+        return np.sum((Y - self._c) ** 2, axis=0) + self._out_of_span
 
     def error(self, weights: np.ndarray) -> float:
         """Approximate total SSE, :math:`\\sum_j \\mathrm{SSE}_j`."""
