@@ -259,8 +259,8 @@ class MCCB(BaseEstimator):
             name = _balance_name(str(self.weights))
             problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords),
                                      int(self.alpha_resolution))
-            # the ensemble keeps the paper's balance on all N for cost(), with_weights() and display
-            result = balance(PAPER_BALANCE if name == ENSEMBLE else name, problem)
+            # (the ensemble's own alpha is the paper's, on all N: for cost(), with_weights() and display)
+            result = balance(name, problem)
             self.alpha_search_: AlphaSearchResult | None = result
             self.balance_: str | None = name
             self.alpha_ = result.alpha
@@ -311,14 +311,10 @@ class MCCB(BaseEstimator):
             other.alpha_search_, other.weights_, other.balance_ = None, preset, None
             a = preset * self.beta_
             other.alpha_ = a / a.sum()
-        elif self.alpha_search_ is not None and getattr(self, "balance_", None) == _balance_name(weights):
+        elif self.alpha_search_ is not None and _balance_name(weights) in _alphas_of(getattr(self, "balance_", None)):
             other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
-            other.balance_ = self.balance_
-            other.members_ = list(self.members_)
-        elif (self.alpha_search_ is not None and getattr(self, "balance_", None) == ENSEMBLE
-              and _balance_name(weights) == PAPER_BALANCE):  # the ensemble's own alpha is the paper's
-            other.alpha_search_, other.alpha_, other.weights_ = self.alpha_search_, self.alpha_, self.weights_
-            other.balance_ = PAPER_BALANCE
+            other.balance_ = _balance_name(weights)
+            other.members_ = list(self.members_) if other.balance_ == self.balance_ else []
         else:
             raise InvalidInputError(f"with_weights({weights!r}) needs the demonstrations: "
                                     f"fit MCCB(weights={weights!r}) on them instead")
@@ -378,17 +374,11 @@ class MCCB(BaseEstimator):
         points = self.constraints(start, goal, via)
         bounds = Bounds.from_user(lower, upper, max_step, self.n_nodes_, self.n_dims_)
         if self.members_:  # the ensemble (mccb.ensemble): the mean of its members' reproductions
-            reports = []
-
-            def one(member: "MCCB") -> np.ndarray:
-                X = member.reproduce(start, goal, via, lower=lower, upper=upper, max_step=max_step)
-                reports.append(getattr(member, "last_solve_report", None) if bounds is not None else None)
-                return X
-
-            X = mean_reproduction(self.members_, points.nodes, points.values, one)
-            known = [r for r in reports if r is not None]
-            self.last_solve_report = (max(known, key=lambda r: r.relative_gap)
-                                      if bounds is not None and len(known) == len(reports) else None)
+            X = mean_reproduction(self.members_, points.nodes, points.values, lambda m: m.reproduce(
+                start, goal, via, lower=lower, upper=upper, max_step=max_step))
+            # with bounds: the members' worst certified gap (None if one answered by the reference solver)
+            reports = [m.last_solve_report for m in self.members_] if bounds is not None else [None]
+            self.last_solve_report = None if None in reports else max(reports, key=lambda r: r.relative_gap)
             return X
         if bounds is None:
             return self._equality.solve(self.weights_, points.nodes, points.values)
@@ -462,15 +452,11 @@ class MCCB(BaseEstimator):
         data, indices, indptr, shape); :meth:`from_arrays` restores them as
         fixed-size coordinates.
         """
-        from mccb.persistence import model_to_arrays
+        from mccb.persistence import join_members, model_to_arrays
 
         self._check_fitted()
-        arrays = model_to_arrays(self.get_params(deep=False), self._fitted_state())
-        if self.members_:  # the ensemble: each member's arrays under "members/<j>/"
-            arrays["n_members"] = np.array(len(self.members_))
-            for j, member in enumerate(self.members_):
-                arrays.update({f"members/{j}/{k}": v for k, v in member.to_arrays().items()})
-        return arrays
+        return join_members(model_to_arrays(self.get_params(deep=False), self._fitted_state()),
+                            [member.to_arrays() for member in self.members_])
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], source: str = "arrays") -> "MCCB":
@@ -481,31 +467,13 @@ class MCCB(BaseEstimator):
                 a covariance not positive definite or a via node out of range
                 (the message names the field and ``source``).
         """
-        from mccb.persistence import arrays_to_model
-
-        from mccb.exceptions import ModelFileError
+        from mccb.persistence import arrays_to_model, split_members
 
         params, state = arrays_to_model(arrays, source)
         model = cls(**params)
         model._set_fitted_state(state)
-        if "n_members" in arrays:
-            n = np.asarray(arrays["n_members"])
-            if n.shape != () or n.dtype.kind not in "iu" or not MIN_DEMONSTRATIONS <= int(n) <= 10**6:
-                raise ModelFileError(f"{source}: field 'n_members' must be an integer >= {MIN_DEMONSTRATIONS}, "
-                                     f"got {n.tolist()!r}")
-            members = []
-            for j in range(int(n)):
-                prefix = f"members/{j}/"
-                sub = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
-                if not sub:
-                    raise ModelFileError(f"{source}: ensemble member {j} is missing (fields {prefix}...)")
-                member = cls.from_arrays(sub, f"{source}, ensemble member {j}")
-                if (member.n_nodes_, member.n_dims_) != (model.n_nodes_, model.n_dims_):
-                    raise ModelFileError(f"{source}: ensemble member {j} has shape "
-                                         f"({member.n_nodes_}, {member.n_dims_}), the model ({model.n_nodes_}, "
-                                         f"{model.n_dims_})")
-                members.append(member)
-            model.members_ = members
+        model.members_ = [cls.from_arrays(member, f"{source}, ensemble member {j}")
+                          for j, member in enumerate(split_members(arrays, source))]
         return model
 
     def _fitted_state(self) -> dict:
@@ -549,6 +517,12 @@ def _balance_name(weights) -> str | None:
     return weights if weights in BALANCES or weights == ENSEMBLE else None
 
 
+def _alphas_of(balance_name: str | None) -> tuple[str | None, ...]:
+    """The balances whose alpha a model fitted with ``balance_name`` holds: its own, and for the
+    ensemble the paper's too (its own alpha is the paper's balance on all demonstrations)."""
+    return (balance_name, PAPER_BALANCE) if balance_name == ENSEMBLE else (balance_name,)
+
+
 def _balancing_nodes(via_nodes, T: int) -> np.ndarray:
     nodes = {0, T - 1, *check_via_nodes(via_nodes, T)}
     return np.array(sorted(nodes), dtype=int)
@@ -559,14 +533,14 @@ def _preset_weights(weights, coords: Sequence[Coordinate], beta: np.ndarray | No
     names = [c.name for c in coords]
     C = len(coords)
     if isinstance(weights, str):
-        if PRESET_ALIASES.get(weights, weights) == "mccb" or weights in BALANCES or weights == ENSEMBLE:
+        if _balance_name(weights) is not None:
             return None
         if weights == "uniform":
             return np.full(C, 1.0 / C)
         if weights in names:
             return np.eye(C)[names.index(weights)]
         raise InvalidInputError(f"unknown weight preset {weights!r}; choose one of {', '.join(PRESETS)} "
-                                f"(other balances: {', '.join(b for b in BALANCES if b not in PRESETS)}) "
+                                f"(other balances: {', '.join(b for b in (ENSEMBLE, *BALANCES) if b not in PRESETS)}) "
                                 "or give one non-negative weight per coordinate")
     try:
         w = np.asarray(weights, dtype=float)

@@ -23,6 +23,8 @@ key                    content
 ``<name>/gmm_*``       the GMM (priors, means, covariances, scale)
 ``<name>/operator_*``  a custom coordinate's (R, T) operator in CSR form
                        (``data``, ``indices``, ``indptr``, ``shape``)
+``n_members``          an ensemble's member count (:mod:`mccb.ensemble`; absent for one model)
+``members/<j>/<key>``  member j's own arrays, every key above
 =====================  ==========================================================
 
 Reproductions of a loaded model are bit-identical to the saved model's, since
@@ -56,7 +58,8 @@ from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
 from mccb.validation import check_via_nodes, is_integer
 
-__all__ = ["model_to_arrays", "arrays_to_model", "save_arrays", "load_arrays", "FixedOperator", "FORMAT_VERSION"]
+__all__ = ["model_to_arrays", "arrays_to_model", "join_members", "split_members", "save_arrays", "load_arrays",
+           "FixedOperator", "FORMAT_VERSION"]
 
 FORMAT = "mccb-model"
 FORMAT_VERSION = 1
@@ -247,6 +250,46 @@ def arrays_to_model(arrays: dict[str, np.ndarray], source: str = "arrays") -> tu
     state = {"costs": tuple(costs), "gmms": tuple(gmms), "weights_": w, "alpha_": alpha, "beta_": beta,
              "via_nodes_": via.astype(int), "n_nodes_": T, "n_dims_": n}
     return params, state
+
+
+def join_members(arrays: dict[str, np.ndarray], members: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """``arrays`` with an ensemble's members' arrays (``n_members``, ``members/<j>/...``) added."""
+    if members:
+        arrays["n_members"] = np.array(len(members))
+        for j, member in enumerate(members):
+            arrays.update({f"members/{j}/{k}": v for k, v in member.items()})
+    return arrays
+
+
+def split_members(arrays: dict[str, np.ndarray], source: str = "arrays") -> list[dict[str, np.ndarray]]:
+    """The members' arrays of an ensemble's (validated: count, presence, shape); ``[]`` for one model.
+
+    Raises:
+        ModelFileError: ``n_members`` is not an integer of at least
+            :data:`mccb.ensemble.MIN_DEMONSTRATIONS`, a member is missing, or its (T, n)
+            differs from the model's.
+    """
+    from mccb.ensemble import MIN_DEMONSTRATIONS
+
+    if "n_members" not in arrays:
+        return []
+    n = np.asarray(arrays["n_members"])
+    if n.shape != () or n.dtype.kind not in "iu" or not MIN_DEMONSTRATIONS <= int(n) <= 10**6:
+        raise ModelFileError(f"{source}: field 'n_members' must be an integer >= {MIN_DEMONSTRATIONS}, "
+                             f"got {n.tolist()!r}")
+    shape = _Reader(arrays, source).floats("shape", (2,))
+    members = []
+    for j in range(int(n)):
+        prefix = f"members/{j}/"
+        sub = {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+        if not sub:
+            raise ModelFileError(f"{source}: ensemble member {j} is missing (fields {prefix}...)")
+        own = _Reader(sub, f"{source}, ensemble member {j}").floats("shape", (2,))
+        if not np.array_equal(own, shape):
+            raise ModelFileError(f"{source}: ensemble member {j} has shape {tuple(int(v) for v in own)}, "
+                                 f"the model {tuple(int(v) for v in shape)}")
+        members.append(sub)
+    return members
 
 
 def _operator(r: _Reader, name: str, T: int) -> sp.csr_matrix:
