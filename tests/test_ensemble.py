@@ -27,7 +27,7 @@ def test_start_goal_and_via_points_are_met_exactly(bagged):
     X = bagged.reproduce(start, goal, via)
     assert X.shape == (100, 3)
     for node, p in {0: start, 99: goal, **via}.items():
-        np.testing.assert_allclose(X[node], p, atol=1e-12, rtol=0)
+        np.testing.assert_array_equal(X[node], p)  # to the last bit
 
 
 def test_bounds_and_largest_step_hold_for_the_mean(bagged):
