@@ -186,9 +186,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _dispatch(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv == ["--version"]:  # answered before the parser tree, whose help texts import every command
-        print(f"mccb {_version()}")
-        return EXIT_OK
     table = commands()
     selected = _selected(argv, table)
     prog = " ".join(("mccb", *selected))
