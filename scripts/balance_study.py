@@ -108,14 +108,14 @@ def select_components(train: np.ndarray, coords, candidates=K_CANDIDATES, max_it
     return tuple(chosen)
 
 
-def fit_paper_k(train: np.ndarray, via_nodes) -> tuple[MCCB, tuple[int, ...]]:
-    """The paper's balance on an encoding whose GMM sizes were chosen on ``train`` alone."""
+def fit_paper_k(train: np.ndarray, via_nodes, candidates=K_CANDIDATES) -> tuple[MCCB, tuple[int, ...]]:
+    """The paper's balance on an encoding whose GMM sizes (among ``candidates``) were chosen on ``train`` alone."""
     from mccb.balancing import scaling_factors
     from mccb.model import Encoding, encode
 
     model = MCCB(n_components=N_COMPONENTS, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
     coords = model._coordinates()
-    Ks = select_components(train, coords)
+    Ks = select_components(train, coords, candidates)
     parts = [encode(train, [c], K, 1e-6, 0) for c, K in zip(coords, Ks)]
     model.encoding_ = Encoding(costs=tuple(p.costs[0] for p in parts), gmms=tuple(p.gmms[0] for p in parts))
     model.beta_ = scaling_factors(model.encoding_.costs, train)
@@ -191,20 +191,7 @@ def _top_grid(train, via_nodes, cache, m=5, K=N_COMPONENTS):
 def _paper_k(train, via_nodes, cache, candidates):
     key = ("paper-k", tuple(candidates))
     if key not in cache:
-        from mccb.balancing import scaling_factors
-        from mccb.model import Encoding, encode
-
-        model = MCCB(n_components=N_COMPONENTS, weights="cartesian", random_state=0).fit(train, via_nodes=list(via_nodes))
-        coords = model._coordinates()
-        Ks = select_components(train, coords, candidates)
-        parts = [encode(train, [c], K, 1e-6, 0) for c, K in zip(coords, Ks)]
-        model.encoding_ = Encoding(costs=tuple(p.costs[0] for p in parts), gmms=tuple(p.gmms[0] for p in parts))
-        model.beta_ = scaling_factors(model.encoding_.costs, train)
-        model._init_solvers()
-        nodes = _balancing_nodes(via_nodes, train.shape[1])
-        problem = BalanceProblem(train, nodes, model._equality, model.beta_, lambda d: None,
-                                 int(model.alpha_resolution))
-        cache[key] = model.with_weights(problem.result("paper").alpha / model.beta_)
+        cache[key] = fit_paper_k(train, via_nodes, candidates)[0]
     return cache[key]
 
 
