@@ -490,12 +490,13 @@ BALANCES: dict[str, Callable[[BalanceProblem], AlphaSearchResult]] = {
 #: The paper's training-error balance (eqs. 19-21).
 PAPER_BALANCE = "paper"
 #: The balance of ``MCCB(weights="auto")`` (alias ``"mccb"``): ``"ensemble"``, the mean
-#: reproduction of the paper's MCCB over the leave-one-out subsets (:mod:`mccb.ensemble`).
+#: reproduction of the paper's MCCB over the leave-one-out subsets (:mod:`mccb.ensemble`),
+#: at the GMM size those members cross-validate best (:mod:`mccb.components`).
 #: It is not an alpha objective: its members (and the model's own alpha) use the paper's.
 #: Measured by ``scripts/balance_study.py`` (nested leave-one-out on LASA and the three
-#: RAIL skills), it is the only variant tried with the lowest mean held-out SSE of every
-#: method on all four datasets and a median below the paper's on each; none of the
-#: alpha objectives above beat the paper's overall.
+#: RAIL skills), it has the lowest mean held-out SSE of every method on all four datasets
+#: and a median below the paper's on each; none of the alpha objectives above beat the
+#: paper's overall.
 DEFAULT_BALANCE = "ensemble"
 
 

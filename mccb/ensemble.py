@@ -20,25 +20,33 @@ minimiser of one eq. (12) objective; the model's own ``encoding_``, ``alpha_``
 and ``weights_`` (the paper's balance on all N demonstrations) are kept for
 :meth:`~mccb.model.MCCB.cost`, :meth:`~mccb.model.MCCB.with_weights` and display.
 
-Measured with ``scripts/balance_study.py`` (nested leave-one-out: every member
-is fitted on the training fold only; mean / median SSE; variant ``ens-bag``),
-against the paper's balance:
+Its GMM size K is chosen by the members themselves (``n_components="auto"``, the
+default, :mod:`mccb.components`): the members of each candidate K reproduce the
+demonstration they did not see, and the K of least mean held-out error is kept,
+with its members. At the paper protocol's K = 5 the ensemble smooths away short
+features of a skill (the lift after the first RAIL magnet); the chosen K keeps them.
+
+Measured with ``scripts/balance_study.py`` (nested leave-one-out: every member and
+every choice of K sees the training fold only; mean / median SSE; variant
+``ens-cvk``), against the paper's balance:
 
 =========  ==================  ==================  ============================
-dataset    ensemble            paper's balance     best other method
+dataset    ensemble, K by CV   paper's balance     best other method
 =========  ==================  ==================  ============================
-LASA       245.8 / 157.8       248.4 / 162.5       uniform 278.3
-picking    0.0419 / 0.0299     0.0490 / 0.0318     uniform 0.0529
-pressing   0.0647 / 0.0400     0.0803 / 0.0524     DMP 0.0709
-pushing    0.1041 / 0.1024     0.1226 / 0.1075     ProMP 0.2649
+LASA       216.1 / 134.0       248.4 / 162.5       uniform 278.3
+picking    0.0385 / 0.0227     0.0490 / 0.0318     uniform 0.0529
+pressing   0.0650 / 0.0416     0.0803 / 0.0524     DMP 0.0709
+pushing    0.0950 / 0.0848     0.1226 / 0.1075     ProMP 0.2649
 =========  ==================  ==================  ============================
 
 With fewer than :data:`MIN_DEMONSTRATIONS` demonstrations the model is the
-paper's MCCB alone: the wins above are measured with 6 and 7 demonstrations
-(members of 5 and 6), and members of two or three demonstrations estimate their
-GMMs' spread from too few samples (with 3 pressing demonstrations from
-``mccb sim demonstrate``, the ensemble failed a new scene the paper's model passed). Fitting costs N + 1 paper fits: 0.5 s for six
-demonstrations of 100 nodes.
+paper's MCCB alone (at K = 5): the wins above are measured with 6 and 7
+demonstrations (members of 5 and 6), and members of two or three demonstrations
+estimate their GMMs' spread from too few samples (with 3 pressing demonstrations
+from ``mccb sim demonstrate``, the ensemble failed a new scene the paper's model
+passed). Fitting costs |K| N + 1 paper fits (31 for six demonstrations and the five
+candidate sizes: about 2.8 s at 100 nodes, about 1.6 s on two cores with
+``fit(..., executor=LocalExecutor())``); at a fixed ``n_components`` it costs N + 1.
 """
 
 from __future__ import annotations
@@ -47,7 +55,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-__all__ = ["ENSEMBLE", "MIN_DEMONSTRATIONS", "fit_members", "mean_reproduction"]
+__all__ = ["ENSEMBLE", "MIN_DEMONSTRATIONS", "fit_members", "fit_subsets", "mean_reproduction"]
 
 #: The balance name of the ensemble (``MCCB(weights="ensemble")``).
 ENSEMBLE = "ensemble"
@@ -55,15 +63,31 @@ ENSEMBLE = "ensemble"
 MIN_DEMONSTRATIONS = 5
 
 
-def fit_members(make_member: Callable[[], Any], D: np.ndarray, via_nodes: Sequence[int]) -> list[Any]:
-    """The paper's MCCB on each leave-one-out subset: member j never sees demonstration j.
+def fit_members(make_member: Callable[[], Any], D: np.ndarray, via_nodes: Sequence[int],
+                executor: Any = None) -> list[Any]:
+    """The model on each leave-one-out subset: member j never sees demonstration j.
 
     Args:
-        make_member: Returns an unfitted model with the paper's balance.
+        make_member: Returns an unfitted model (for the ensemble, with the paper's balance).
         D: (N, T, n) demonstrations, N >= :data:`MIN_DEMONSTRATIONS`.
         via_nodes: The via nodes every member balances on.
+        executor: An :class:`mccb.parallel.Executor` to fit the members on, one task each
+            (None: here, one after the other); the members are the same either way.
     """
-    return [make_member().fit(np.delete(D, j, axis=0), via_nodes=list(via_nodes)) for j in range(D.shape[0])]
+    return fit_subsets([(make_member(), np.delete(D, j, axis=0)) for j in range(D.shape[0])], via_nodes, executor)
+
+
+def fit_subsets(jobs: Sequence[tuple[Any, np.ndarray]], via_nodes: Sequence[int], executor: Any = None) -> list[Any]:
+    """``[model.fit(D_j, via_nodes) for model, D_j in jobs]``, here or on ``executor``."""
+    via = [int(v) for v in via_nodes]
+    if executor is None:
+        return [model.fit(D_j, via_nodes=via) for model, D_j in jobs]
+    return executor.map(_fit_job, [(type(model), model.get_params(deep=False), D_j, via) for model, D_j in jobs])
+
+
+def _fit_job(job: tuple[Any, dict, np.ndarray, list[int]]) -> Any:
+    cls, params, D, via = job
+    return cls(**params).fit(D, via_nodes=via)
 
 
 def mean_reproduction(members: Sequence[Any], nodes: np.ndarray, values: np.ndarray,

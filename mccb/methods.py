@@ -165,22 +165,25 @@ def _fit(model: Any, D: np.ndarray, via_nodes: Sequence[int]) -> Any:
 def fit_methods(D: np.ndarray, methods: Sequence[str], via_nodes: Sequence[int]) -> tuple[dict[str, Any], Any, Any]:
     """Fit every method on the training demonstrations D.
 
-    The MCCB presets share one encoding: one fit (with the alpha search only
-    when "mccb" is wanted), the others through :meth:`MCCB.with_weights`.
-    Returns the fitted methods, the "mccb" model (None without it) and the
-    model that holds the shared encoding (None without any preset).
+    The MCCB presets at the paper's K share one encoding: one fit (with the
+    alpha search only when "mccb-paper" is wanted), the others through
+    :meth:`MCCB.with_weights`; "mccb" (the default, its own K by
+    cross-validation) is fitted on its own. Returns the fitted methods, the
+    "mccb" model (None without it) and the model that holds the shared encoding
+    (the "mccb" model when it is the only preset; None without any preset).
     """
     fitted: dict[str, Any] = {}
     auto = base = None
-    presets = [m for m in methods if METHODS[m].preset is not None]
+    if "mccb" in methods:  # its GMM size is its own (n_components="auto", mccb.components)
+        auto = fitted["mccb"] = _fit(make_method("mccb"), D, via_nodes)
+    presets = [m for m in methods if METHODS[m].preset is not None and m != "mccb"]
     if presets:
-        # the fit that runs the alpha search: the ensemble's (its own alpha is the paper's), else the paper's
-        first = next((m for m in ("mccb", "mccb-paper") if m in presets), presets[0])
+        # the fit that runs the alpha search (the paper's), the others at the paper's K share its encoding
+        first = "mccb-paper" if "mccb-paper" in presets else presets[0]
         base = _fit(make_method(first), D, via_nodes)
-        if "mccb" in presets:
-            auto = base
         for m in presets:
             fitted[m] = base if m == first else base.with_weights(METHODS[m].preset)
+    base = base if base is not None else auto
     for m in methods:
         if m not in fitted:
             fitted[m] = _fit(make_method(m), D, via_nodes)
@@ -191,6 +194,8 @@ def _mccb_factory(preset: str) -> Callable[[], Any]:
     def factory() -> Any:
         from mccb.model import MCCB
 
+        if preset == "mccb":  # the default: its GMM size chosen by cross-validation (mccb.components)
+            return MCCB(weights=preset, random_state=0)
         return MCCB(n_components=N_COMPONENTS, weights=preset, random_state=0)
 
     factory.enforces = frozenset(CONSTRAINTS)  # type: ignore[attr-defined]

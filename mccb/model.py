@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from dataclasses import dataclass
 from os import PathLike
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -25,8 +25,9 @@ from sklearn.base import BaseEstimator
 from mccb.balancing import (BALANCES, DEFAULT_BALANCE, PAPER_BALANCE, AlphaSearchResult, BalanceProblem, balance,
                             scaling_factors)
 from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
+from mccb.components import FALLBACK_COMPONENTS, ComponentSearch, candidates_of, held_out_error, selection_nodes
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
-from mccb.ensemble import ENSEMBLE, MIN_DEMONSTRATIONS, fit_members, mean_reproduction
+from mccb.ensemble import ENSEMBLE, MIN_DEMONSTRATIONS, fit_members, fit_subsets, mean_reproduction
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError, NotFittedError, SolverError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
@@ -34,11 +35,15 @@ from mccb.solvers import BoundedSolver, EqualitySolver
 from mccb.threads import single_threaded
 from mccb.validation import check_positive_float, check_positive_int, check_via_nodes
 
+if TYPE_CHECKING:
+    from mccb.parallel import Executor
+
 __all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
 
 #: The paper's five approaches (Sec. IV). "mccb" is MCCB by :data:`mccb.balancing.DEFAULT_BALANCE`,
 #: the best measured held out: ``"ensemble"`` (:mod:`mccb.ensemble`), the mean reproduction of
-#: the paper's MCCB (w = alpha / beta, eqs. 17-21) over the leave-one-out subsets.
+#: the paper's MCCB (w = alpha / beta, eqs. 17-21) over the leave-one-out subsets, at the GMM
+#: size they cross-validate best (:mod:`mccb.components`).
 #: ``"paper"`` names the paper's balance (one model, alpha by the least training error), and
 #: every key of :data:`mccb.balancing.BALANCES` is accepted too (the alpha objectives measured
 #: by ``scripts/balance_study.py``).
@@ -141,12 +146,19 @@ class MCCB(BaseEstimator):
     (:attr:`enforces`, see :class:`mccb.methods.Reproducer`).
 
     Args:
-        n_components: Gaussian components of each coordinate's GMM (paper: 5).
+        n_components: Gaussian components K of each coordinate's GMM: an int (the
+            paper protocol's is 5); ``"auto"``: K among
+            :data:`mccb.components.COMPONENT_CANDIDATES` (4 to 8) of least held-out
+            reproduction error over the leave-one-out models (:mod:`mccb.components`;
+            5 with fewer than 5 demonstrations); a list of sizes to choose among so;
+            None (the default): ``"auto"`` for the default balance (``weights="mccb"``,
+            the ensemble), 5 for every other weighting (``"paper"``, the fixed ones, ...).
         weights: ``"mccb"`` (alias ``"auto"``): the default balance,
             :data:`mccb.balancing.DEFAULT_BALANCE`, today ``"ensemble"``: the mean
-            reproduction of the paper's MCCB fitted on each leave-one-out subset
-            (:mod:`mccb.ensemble`; the best held out on every dataset measured; with
-            fewer than 5 demonstrations the paper's MCCB alone); ``"paper"``: the
+            reproduction of the paper's MCCB fitted on each leave-one-out subset, at the
+            GMM size those members cross-validate best (:mod:`mccb.ensemble`,
+            :mod:`mccb.components`; the best held out on every dataset measured; with
+            fewer than 5 demonstrations the paper's MCCB alone, K = 5); ``"paper"``: the
             paper's balance, w = alpha / beta (eq. 17) with alpha by the least
             training error (eqs. 19-21), one model; another balance of
             :data:`mccb.balancing.BALANCES` (alpha
@@ -188,7 +200,7 @@ class MCCB(BaseEstimator):
 
     def __init__(
         self,
-        n_components: int = 5,
+        n_components: int | str | Sequence[int] | None = None,
         weights: str | Sequence[float] = "mccb",
         reg_covar: float = 1e-6,
         alpha_resolution: int = 20,
@@ -209,14 +221,14 @@ class MCCB(BaseEstimator):
         return tuple(DEFAULT_COORDINATES if self.coordinates is None else self.coordinates)
 
     def _check_params(self, n_coords: int) -> None:
-        check_positive_int(self.n_components, "n_components")
+        candidates_of(self._n_components(), 10**9)
         check_positive_int(self.alpha_resolution, "alpha_resolution")
         check_positive_float(self.reg_covar, "reg_covar")
         if self.max_em_samples is not None:
             check_positive_int(self.max_em_samples, "max_em_samples")
         _preset_weights(self.weights, self._coordinates(), None)
 
-    def fit(self, D, via_nodes: Sequence[int] | None = None) -> "MCCB":
+    def fit(self, D, via_nodes: Sequence[int] | None = None, executor: "Executor | None" = None) -> "MCCB":
         """Encode the demonstrations and learn the weights.
 
         Args:
@@ -225,6 +237,10 @@ class MCCB(BaseEstimator):
                 reproduction during balancing, besides its start and goal
                 (e.g. the picking points). Each demonstration's own points at
                 these nodes are used.
+            executor: An :class:`mccb.parallel.Executor` (e.g. ``LocalExecutor()``, a
+                process pool on every core) to fit the leave-one-out models of the
+                ensemble and of ``n_components="auto"`` on, one task each; the fitted
+                model is the same as without it (None: all in this process).
 
         Returns:
             self
@@ -234,21 +250,53 @@ class MCCB(BaseEstimator):
         thread count.
         """
         with single_threaded():
-            return self._fit(D, via_nodes)
+            return self._fit(D, via_nodes, executor)
 
-    def _fit(self, D, via_nodes: Sequence[int] | None) -> "MCCB":
+    def _fit(self, D, via_nodes: Sequence[int] | None, executor: "Executor | None" = None) -> "MCCB":
         coords = self._coordinates()
         self._check_params(len(coords))
         D = check_demonstrations(D)
         N, T, n = D.shape
-        if T <= self.n_components:
-            raise InvalidInputError(
-                f"{T} nodes are too few for {self.n_components} Gaussian components; "
-                f"use more nodes (n_nodes > n_components) or fewer components"
-            )
         nodes = _balancing_nodes(via_nodes, T)
-        self.encoding_ = encode(D, coords, int(self.n_components), float(self.reg_covar), self.random_state,
-                                self._em_cap())
+        candidates = candidates_of(self._n_components(), T)
+        self.component_search_: ComponentSearch | None = None
+        if len(candidates) > 1 and N < MIN_DEMONSTRATIONS:
+            if not isinstance(self._n_components(), str):
+                raise InvalidInputError(
+                    f"choosing n_components among {list(candidates)} cross-validates over the demonstrations "
+                    f"and needs at least {MIN_DEMONSTRATIONS}, got {N}: give one n_components")
+            candidates = (FALLBACK_COMPONENTS,)
+        ensemble = self._balance() == ENSEMBLE and N >= MIN_DEMONSTRATIONS
+        if len(candidates) == 1:
+            self._fit_at(D, nodes, candidates[0])
+            if ensemble:
+                self.members_ = fit_members(lambda: self._member(candidates[0]), D, nodes[1:-1], executor)
+            return self
+        # n_components chosen by the leave-one-out models' held-out error (mccb.components);
+        # for the ensemble those models are its members. All |K| N fits are independent tasks.
+        # Long demonstrations are subsampled for the choice (SELECTION_NODES), the members refitted.
+        keep = selection_nodes(T, nodes)
+        Ds, nodes_s = D[:, keep], np.searchsorted(keep, nodes)
+        jobs = [(self._member(K) if ensemble else self._clone(K), np.delete(Ds, j, axis=0))
+                for K in candidates for j in range(N)]
+        fitted = fit_subsets(jobs, nodes_s[1:-1], executor)
+        members = [fitted[i * N:(i + 1) * N] for i in range(len(candidates))]
+        errors = np.array([held_out_error(m, Ds, nodes_s) for m in members])
+        best = int(np.argmin(errors))
+        K = candidates[best]
+        self._fit_at(D, nodes, K)
+        if ensemble:
+            self.members_ = members[best] if len(keep) == T else fit_members(lambda: self._member(K), D,
+                                                                              nodes[1:-1], executor)
+        self.component_search_ = ComponentSearch(candidates, errors, K, len(keep))
+        return self
+
+    def _fit_at(self, D: np.ndarray, nodes: np.ndarray, K: int) -> "MCCB":
+        """Encode at K components and learn the weights: one model, no members."""
+        coords = self._coordinates()
+        N, T, n = D.shape
+        self.encoding_ = encode(D, coords, K, float(self.reg_covar), self.random_state, self._em_cap())
+        self.n_components_ = K
         self.n_nodes_, self.n_dims_ = T, n
         self.via_nodes_ = nodes[1:-1].copy()
         self.beta_ = scaling_factors(self.encoding_.costs, D)
@@ -257,7 +305,7 @@ class MCCB(BaseEstimator):
         preset = _preset_weights(self.weights, coords, self.beta_)
         if preset is None:  # a balance by name: "mccb", "paper", ...
             name = _balance_name(str(self.weights))
-            problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords),
+            problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords, K),
                                      int(self.alpha_resolution))
             # (the ensemble's own alpha is the paper's, on all N: for cost(), with_weights() and display)
             result = balance(name, problem)
@@ -265,8 +313,6 @@ class MCCB(BaseEstimator):
             self.balance_: str | None = name
             self.alpha_ = result.alpha
             self.weights_ = result.alpha / self.beta_
-            if name == ENSEMBLE and N >= MIN_DEMONSTRATIONS:
-                self.members_ = fit_members(self._member, D, nodes[1:-1])
         else:
             self.alpha_search_ = None
             self.balance_ = None
@@ -275,15 +321,32 @@ class MCCB(BaseEstimator):
             self.alpha_ = a / a.sum()
         return self
 
-    def _encoder(self, coords: Sequence[Coordinate]):
-        """The encoding of this model's hyper-parameters, for subsets of the demonstrations."""
-        K, reg, seed, cap = int(self.n_components), float(self.reg_covar), self.random_state, self._em_cap()
+    def _n_components(self) -> int | str | Sequence[int]:
+        """``n_components``, None resolved: ``"auto"`` for the ensemble (the default balance), else the
+        paper protocol's 5."""
+        if self.n_components is not None:
+            return self.n_components
+        return "auto" if self._balance() == ENSEMBLE else FALLBACK_COMPONENTS
+
+    def _balance(self) -> str | None:
+        """The balance ``weights`` names (None for fixed weights)."""
+        return _balance_name(self.weights) if isinstance(self.weights, str) else None
+
+    def _encoder(self, coords: Sequence[Coordinate], K: int | None = None):
+        """The encoding of this model's hyper-parameters (at K components, default its own), for
+        subsets of the demonstrations."""
+        K = self.n_components_ if K is None else int(K)
+        reg, seed, cap = float(self.reg_covar), self.random_state, self._em_cap()
         return lambda demos: encode(demos, coords, K, reg, seed, cap).costs
 
-    def _member(self) -> "MCCB":
-        """An unfitted member of the ensemble: this model's hyper-parameters, the paper's balance."""
-        return MCCB(self.n_components, PAPER_BALANCE, self.reg_covar, self.alpha_resolution, self.random_state,
-                    self.coordinates, self.max_em_samples)
+    def _clone(self, K: int, weights: str | Sequence[float] | None = None) -> "MCCB":
+        """An unfitted model with this one's hyper-parameters at K components (and ``weights``)."""
+        return MCCB(K, self.weights if weights is None else weights, self.reg_covar, self.alpha_resolution,
+                    self.random_state, self.coordinates, self.max_em_samples)
+
+    def _member(self, K: int) -> "MCCB":
+        """An unfitted member of the ensemble: this model's hyper-parameters at K, the paper's balance."""
+        return self._clone(K, PAPER_BALANCE)
 
     def _em_cap(self) -> int | None:
         return None if self.max_em_samples is None else int(self.max_em_samples)
@@ -303,6 +366,8 @@ class MCCB(BaseEstimator):
         other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
                      self.coordinates, self.max_em_samples)
         other.encoding_, other.n_nodes_, other.n_dims_ = self.encoding_, self.n_nodes_, self.n_dims_
+        other.n_components_ = self.n_components_
+        other.component_search_ = getattr(self, "component_search_", None)
         other.via_nodes_, other.beta_ = self.via_nodes_, self.beta_
         other._init_solvers()
         other.members_ = []
@@ -455,7 +520,8 @@ class MCCB(BaseEstimator):
         from mccb.persistence import join_members, model_to_arrays
 
         self._check_fitted()
-        return join_members(model_to_arrays(self.get_params(deep=False), self._fitted_state()),
+        params = dict(self.get_params(deep=False), n_components=self.n_components_)  # the size fitted
+        return join_members(model_to_arrays(params, self._fitted_state()),
                             [member.to_arrays() for member in self.members_])
 
     @classmethod
@@ -485,6 +551,8 @@ class MCCB(BaseEstimator):
         self.n_nodes_, self.n_dims_ = state["n_nodes_"], state["n_dims_"]
         self.weights_, self.alpha_, self.beta_ = state["weights_"], state["alpha_"], state["beta_"]
         self.via_nodes_ = state["via_nodes_"]
+        self.n_components_ = int(self.n_components)  # a saved model holds the size it was fitted at
+        self.component_search_ = None
         self.alpha_search_ = None
         self.members_ = []
         self._init_solvers()

@@ -13,7 +13,8 @@ key                    content
 ``format``             the string ``"mccb-model"``
 ``format_version``     integer, :data:`FORMAT_VERSION`
 ``coordinates``        coordinate names, in order
-``hyper``              n_components, reg_covar, alpha_resolution, random_state (-1 = None)
+``hyper``              n_components (the size fitted, also for ``"auto"``), reg_covar,
+                       alpha_resolution, random_state (-1 = None)
 ``weights_spec``       the ``weights`` argument: a preset name, or ``"explicit"``
 ``weights_explicit``   the explicit weights (NaN for a preset)
 ``weights_``, ``alpha_``, ``beta_``, ``via_nodes_``   learned attributes

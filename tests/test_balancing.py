@@ -33,16 +33,15 @@ def test_paper_balance_by_name_reproduces_the_recorded_alpha_exactly(picking_dem
     assert model.balance_ == "paper"
 
 
-def test_default_balance_is_deterministic(picking_demos):
+def test_default_balance_is_the_named_one(picking_demos):
     a = mccb.MCCB(random_state=0).fit(picking_demos, via_nodes=[31, 64])
-    b = mccb.MCCB(random_state=0).fit(picking_demos, via_nodes=[31, 64])
     assert a.balance_ == DEFAULT_BALANCE  # "mccb" (alias "auto") runs the default balance
-    np.testing.assert_array_equal(a.alpha_, b.alpha_)
     named = mccb.MCCB(weights=DEFAULT_BALANCE, random_state=0).fit(picking_demos, via_nodes=[31, 64])
+    assert a.n_components_ == named.n_components_  # both choose K by cross-validation (mccb.components)
     np.testing.assert_array_equal(a.alpha_, named.alpha_)  # "mccb" is DEFAULT_BALANCE
-    np.testing.assert_array_equal(a.weights_, b.weights_)
+    np.testing.assert_array_equal(a.weights_, named.weights_)
     np.testing.assert_array_equal(a.reproduce(picking_demos[0, 0], picking_demos[0, -1]),
-                                  b.reproduce(picking_demos[0, 0], picking_demos[0, -1]))
+                                  named.reproduce(picking_demos[0, 0], picking_demos[0, -1]))
 
 
 def test_held_out_error_is_that_of_a_model_fitted_without_the_demonstration(synthetic_demos):

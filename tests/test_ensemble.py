@@ -11,7 +11,8 @@ import mccb
 
 @pytest.fixture(scope="module")
 def bagged(picking_demos):
-    model = mccb.MCCB().fit(picking_demos, via_nodes=[31, 64])  # the default: weights="mccb", the ensemble
+    # the default balance, weights="mccb", at the paper protocol's K (n_components="auto" picks K: test_components.py)
+    model = mccb.MCCB(n_components=5).fit(picking_demos, via_nodes=[31, 64])
     assert model.balance_ == "ensemble" and len(model.members_) == len(picking_demos)
     return model
 
@@ -47,7 +48,7 @@ def test_bounds_and_largest_step_hold_for_the_mean(bagged):
 def test_member_j_never_sees_demonstration_j(picking_demos, bagged):
     changed = picking_demos.copy()
     changed[2] += np.linspace(0, 0.05, 100)[:, None]  # a very different demonstration 2
-    other = mccb.MCCB().fit(changed, via_nodes=[31, 64])
+    other = mccb.MCCB(n_components=5).fit(changed, via_nodes=[31, 64])
     start, goal, via = _new_points(bagged)
     np.testing.assert_array_equal(other.members_[2].reproduce(start, goal, via),
                                   bagged.members_[2].reproduce(start, goal, via))
@@ -57,7 +58,7 @@ def test_member_j_never_sees_demonstration_j(picking_demos, bagged):
 
 def test_same_seed_same_reproduction_and_batch_agrees(picking_demos, bagged):
     start, goal, via = _new_points(bagged)
-    again = mccb.MCCB(random_state=0).fit(picking_demos, via_nodes=[31, 64])
+    again = mccb.MCCB(n_components=5, random_state=0).fit(picking_demos, via_nodes=[31, 64])
     np.testing.assert_array_equal(again.reproduce(start, goal, via), bagged.reproduce(start, goal, via))
     starts = np.stack([start, picking_demos[1, 0]])
     goals = np.stack([goal, picking_demos[1, -1]])
@@ -98,7 +99,7 @@ def test_few_demonstrations_give_the_papers_model_and_bad_input_is_rejected(pick
     assert two.members_ == []
     np.testing.assert_array_equal(two.reproduce(picking_demos[0, 0], picking_demos[0, -1]),
                                   paper.reproduce(picking_demos[0, 0], picking_demos[0, -1]))
-    assert len(mccb.MCCB().fit(picking_demos[:5]).members_) == 5
+    assert len(mccb.MCCB(n_components=5).fit(picking_demos[:5]).members_) == 5
     with pytest.raises(mccb.NotFittedError, match="fit"):
         mccb.MCCB().reproduce(np.zeros(3), np.ones(3))
     with pytest.raises(mccb.InvalidInputError):

@@ -114,7 +114,7 @@ def test_summary_markdown(small_run: Path) -> None:
 def test_loo_files_have_a_protocol_column(tmp_path: Path) -> None:
     out = tmp_path / "loo"
     assert run_cli("lasa", "--shapes", "Line", "--protocol", "loo", "--out", str(out), "--no-plots", "--quiet",
-                   "--workers", "1") == 0
+                   "--workers", "1", "--methods", "uniform,mccb-paper,promp") == 0
     header, rows = read_csv(out / "per_demo.csv")
     assert header == ["protocol", "dataset", "skill", "demo", "method", "metric", "value"]
     assert {r["protocol"] for r in rows} == {"loo"}
@@ -135,7 +135,7 @@ def test_loo_reproduces_the_held_out_demo_with_a_model_that_never_saw_it() -> No
     j = 3
     train = np.delete(D, j, axis=0)
     start, goal, via = constraints_of(D[j], ())
-    expected = mccb.MCCB(n_components=5).fit(train).reproduce(start, goal, via)
+    expected = mccb.MCCB().fit(train).reproduce(start, goal, via)  # the default: K chosen on the 6 it sees
     np.testing.assert_array_equal(result.reproductions["mccb"][j], expected)
     assert result.weights[j].held_out == j
     # The ProMP trained on all demonstrations nearly memorises them; held out, it cannot.
@@ -182,11 +182,13 @@ def test_mccb_training_sse_not_above_presets_rail(rail_dir: Path, skill: str) ->
 
 def test_scores_match_an_independent_fit_and_sse(rail_dir: Path) -> None:
     """The evaluation's per-demo SSE of "tangent" and "mccb" on pressing equals a model fitted here
-    by hand (paper protocol: 5 components, seed 0) scored with a plain numpy sum of squares."""
+    by hand (tangent: the paper protocol's 5 components; mccb: the default, K by cross-validation;
+    seed 0) scored with a plain numpy sum of squares."""
     result = run_skill(SkillTask("pressing", "pressing", "train", ("tangent", "mccb"), str(rail_dir)))
     D = load_demonstrations("pressing", "pressing", str(rail_dir))
-    for method, weights in (("tangent", "tangent"), ("mccb", "auto")):
-        model = mccb.MCCB(n_components=5, weights=weights, random_state=0).fit(D)
+    for method, model in (("tangent", mccb.MCCB(n_components=5, weights="tangent", random_state=0)),
+                          ("mccb", mccb.MCCB(weights="auto", random_state=0))):
+        model.fit(D)
         for j in range(len(D)):
             X = model.reproduce(D[j, 0], D[j, -1])
             expected = float(((X - D[j]) ** 2).sum())
@@ -199,8 +201,10 @@ def test_one_and_two_workers_give_identical_files(tmp_path: Path, rail_dir: Path
     outs = []
     for workers in ("1", "2"):
         out = tmp_path / f"w{workers}"
+        # (the default "mccb" fits alike in any process: tests/test_components.py checks it on a pool)
         assert run_cli("all", "--shapes", "Angle,Worm,heee", "--out", str(out), "--workers", workers,
-                       "--rail-dir", str(rail_dir), "--no-plots", "--quiet") == 0
+                       "--rail-dir", str(rail_dir), "--no-plots", "--quiet",
+                       "--methods", "cartesian,tangent,laplacian,uniform,mccb-paper,promp,dmp") == 0
         outs.append(out)
     for name in ("per_demo.csv", "summary.csv", "weights.csv"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name

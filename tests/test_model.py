@@ -91,7 +91,7 @@ def test_inequality_constraints_hold_and_the_problem_is_compiled_once(picking_mo
 
 
 def test_axis_bounds_keep_the_whole_path_above_a_plane(synthetic_demos):
-    model = mccb.MCCB(alpha_resolution=5).fit(synthetic_demos)
+    model = mccb.MCCB(weights="paper", alpha_resolution=5).fit(synthetic_demos)
     start, goal = synthetic_demos[0, 0], synthetic_demos[0, -1]
     free = model.reproduce(start, goal)
     z_table = min(start[2], goal[2])
@@ -191,7 +191,7 @@ def test_save_and_load_round_trip(picking_model, picking_demos, tmp_path):
         np.testing.assert_array_equal(getattr(loaded, attr), getattr(picking_model, attr))
     args = _own_constraints(picking_demos, 5, [31, 64])
     np.testing.assert_array_equal(loaded.reproduce(*args), picking_model.reproduce(*args))
-    assert loaded.n_components == picking_model.n_components
+    assert loaded.n_components == loaded.n_components_ == picking_model.n_components_  # the size it was fitted at
 
 
 def test_corrupt_truncated_and_foreign_files_are_rejected(picking_model, tmp_path):

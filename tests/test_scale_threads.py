@@ -24,7 +24,7 @@ def test_fit_runs_single_threaded_and_restores_the_pools(synthetic_demos, monkey
 
     monkeypatch.setattr(GaussianMixtureRegression, "fit", recording_fit)
     before = _threads()
-    mccb.MCCB(alpha_resolution=4).fit(synthetic_demos)
+    mccb.MCCB(n_components=5, alpha_resolution=4).fit(synthetic_demos)  # the ensemble: its members too
     assert seen and all(all(n == 1 for n in pools) for pools in seen)
     assert _threads() == before
 
@@ -45,7 +45,8 @@ def test_same_seed_same_results_at_long_horizons(picking_demos):
     D1 = mccb.preprocess(raw, n_nodes=1500)
     D2 = mccb.preprocess(raw, n_nodes=1500)
     np.testing.assert_array_equal(D1, D2)
-    fits = [mccb.MCCB(random_state=3, alpha_resolution=6).fit(D1, via_nodes=[465, 970]) for _ in range(2)]
+    fits = [mccb.MCCB(weights="paper", random_state=3, alpha_resolution=6).fit(D1, via_nodes=[465, 970])
+            for _ in range(2)]
     np.testing.assert_array_equal(fits[0].weights_, fits[1].weights_)
     start, goal = D1[2, 0], D1[2, -1]
     lower = np.full((1500, 3), -np.inf)

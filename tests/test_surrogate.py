@@ -72,8 +72,8 @@ def test_screened_search_is_an_exact_local_minimum_as_good_as_the_exhaustive_one
 
 
 def test_screened_fit_is_deterministic(demos):
-    a = mccb.MCCB(random_state=0).fit(demos, via_nodes=VIA)
-    b = mccb.MCCB(random_state=0).fit(demos, via_nodes=VIA)
+    a = mccb.MCCB(weights="paper", random_state=0).fit(demos, via_nodes=VIA)
+    b = mccb.MCCB(weights="paper", random_state=0).fit(demos, via_nodes=VIA)
     assert a.alpha_search_.method == "surrogate"
     np.testing.assert_array_equal(a.alpha_, b.alpha_)
     np.testing.assert_array_equal(a.reproduce(demos[1, 0], demos[1, -1]), b.reproduce(demos[1, 0], demos[1, -1]))

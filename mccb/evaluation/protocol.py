@@ -219,6 +219,13 @@ def _weight_record(task: SkillTask, model: MCCB, held_out: int | None) -> Weight
     )
 
 
+def _balanced(fitted: dict[str, Reproducer], auto: MCCB | None) -> MCCB | None:
+    """The model whose learned weights ``weights.csv`` records: the paper's balance when it ran
+    (K = 5, comparable with the paper), else the default's (the paper's balance at its own K)."""
+    paper = fitted.get("mccb-paper")
+    return paper if isinstance(paper, MCCB) else auto
+
+
 def _check_task(task: SkillTask) -> None:
     if task.dataset not in DATASETS:
         raise InvalidInputError(f"unknown dataset {task.dataset!r}; choose from {', '.join(DATASET_CHOICES)}")
@@ -252,8 +259,8 @@ def run_skill(task: SkillTask) -> SkillResult:
     full: MCCB | None = None  # a model fitted on all N demonstrations
     if task.protocol == "train":
         fitted, auto, full = fit_methods(D, methods, via_nodes)
-        if auto is not None:
-            weights.append(_weight_record(task, auto, None))
+        if _balanced(fitted, auto) is not None:
+            weights.append(_weight_record(task, _balanced(fitted, auto), None))
         for m in methods:
             if isinstance(fitted[m], MCCB):  # every demonstration under its own points, one factorisation
                 reproductions[m][:] = fitted[m].reproduce_batch(D[:, 0], D[:, -1], {k: D[:, k] for k in via_nodes})
@@ -265,8 +272,8 @@ def run_skill(task: SkillTask) -> SkillResult:
         for j in range(N):
             train = np.delete(D, j, axis=0)
             fitted, auto, _ = fit_methods(train, methods, via_nodes)
-            if auto is not None:
-                weights.append(_weight_record(task, auto, j))
+            if _balanced(fitted, auto) is not None:
+                weights.append(_weight_record(task, _balanced(fitted, auto), j))
             start, goal, via = constraints_of(D[j], via_nodes)
             for m in methods:
                 reproductions[m][j] = fitted[m].reproduce(start, goal, via)
