@@ -180,7 +180,8 @@ def tracking_figure(path: str | Path, trace: dict[str, np.ndarray], via: np.ndar
 def timeseries_figure(path: str | Path, trace: dict[str, np.ndarray], report: dict[str, Any]) -> Path:
     """Tracking error (mm) and contact forces (N) over time, limits dashed where known."""
     plt = _plt()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 4.4), sharex=True, layout="constrained")
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 4.4), sharex=True)
+    fig.subplots_adjust(left=0.1, right=0.985, bottom=0.1, top=0.93, hspace=0.1)  # fixed: see _four_views
     t = trace["times"]
     ax1.plot(t, 1e3 * trace["tracking_error"], color=ACHIEVED, lw=1.2, label="|achieved - planned|")
     lim = limit_of(report, "tracking")

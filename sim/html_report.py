@@ -257,9 +257,14 @@ def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, An
             figures.weights_figure(tmp, w)
         rows = "".join(f"<tr><th>{k}</th>" + "".join(f"<td class=\"num\">{v:.4g}</td>" for v in w[k]) + "</tr>"
                        for k in ("alpha", "beta", "w") if k in w)
+        search = w.get("component_search")
+        sizes = (f" Gaussian components per coordinate: <b>{_h(w.get('n_components'))}</b>, the size of least "
+                 "held-out error among " + ", ".join(f"{k} ({e:.3g})" for k, e in zip(search["candidates"],
+                                                                                    search["held_out_sse"]))
+                 + " (mccb.components).") if search else ""
         ens = (f"<p class=\"meta\">Balance <b>{_h(w.get('balance'))}</b>: each reproduction is the mean of "
                f"{_h(w['members'])} models of the paper's balance, each fitted without one demonstration "
-               "(mccb.ensemble); below, the paper's balance on all of them.</p>") if w.get("members") else ""
+               f"(mccb.ensemble); below, the paper's balance on all of them.{sizes}</p>") if w.get("members") else ""
         body += ["<h2>Cost balancing: alpha, beta, w</h2>", ens,
                  "<table><tr><th></th><th>cartesian</th><th>tangent</th><th>laplacian</th></tr>" + rows + "</table>",
                  "<img src=\"fig_weights.png\" alt=\"alpha, beta and w\">"]

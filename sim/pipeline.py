@@ -18,7 +18,10 @@ key                 meaning
 ==================  =============================================================
 ``skill``           the skill
 ``demonstrations``  source, count, duration (s), via nodes
-``weights``         ``alpha``, ``beta``, ``w`` (cartesian, tangent, laplacian)
+``weights``         ``alpha``, ``beta``, ``w`` (cartesian, tangent, laplacian), ``balance``,
+                    ``members`` (leave-one-out models averaged), ``n_components`` (the GMM
+                    size) and ``component_search`` (sizes tried, their held-out SSE; null
+                    for a fixed size)
 ``success_rate``    fraction of scenes whose verdict passed (every check)
 ``robot``           the robot adapter's name
 ``most_failed_check``  the check that failed in most scenes, or ``null``
@@ -58,11 +61,13 @@ RUN_SCHEMA = "mccb.sim.run/1"
 TABLE_CLEARANCE = 0.02
 
 
-def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "mccb", random_state: int = 0):
+def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "mccb", random_state: int = 0,
+                executor: "Executor | None" = None):
     """Fit :class:`mccb.MCCB` on the preprocessed demonstrations with the skill's via nodes.
 
     A preset name is looked up in the method table (:data:`mccb.methods.METHODS`);
     explicit weights (or the alias ``"auto"``) build the estimator with the table's components.
+    ``executor`` fits the default's leave-one-out models on its workers (:meth:`mccb.MCCB.fit`).
     """
     if isinstance(weights, str) and weights in METHODS and METHODS[weights].preset is not None:
         model = make_method(weights).set_params(random_state=random_state)
@@ -70,7 +75,7 @@ def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "mccb"
         import mccb
 
         model = mccb.MCCB(n_components=N_COMPONENTS, weights=weights, random_state=random_state)
-    return model.fit(demos.D, via_nodes=demos.via_nodes)
+    return model.fit(demos.D, via_nodes=demos.via_nodes, executor=executor)
 
 
 def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequence[int],
@@ -172,12 +177,28 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
             robot=None, limits=None, workers=None, executor="local", address=None):
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
+    from sim.figures import preload
+    from sim.worker import make_sim_executor
+
+    own = isinstance(executor, str)
+    preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
+    pool = make_sim_executor(executor, workers, address) if own else executor
+    try:
+        return _learn_and_track(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, bar,
+                                t_start, t_loaded, robot, limits, pool)
+    finally:  # also on an error or Ctrl-C
+        if own:
+            pool.close()
+
+
+def _learn_and_track(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, bar, t_start,
+                     t_loaded, robot, limits, pool):
     from mccb.parallel import single_threaded
     from sim.html_report import MAX_SCENE_FIGURES, save_demonstrations, save_scene
-    from sim.worker import SceneTask, make_sim_executor, run_scenes
+    from sim.worker import SceneTask, run_scenes
 
     with single_threaded():  # one BLAS thread, as in the workers: the same numbers on any machine load
-        model = learn_skill(data)
+        model = learn_skill(data, executor=pool)  # the leave-one-out models on the pool's workers
     with folder.file("skill.npz") as tmp:
         model.save(tmp)
     t_learned = time.perf_counter()
@@ -197,16 +218,9 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
                        figures=k < MAX_SCENE_FIGURES)  # the report shows these unless others fail
              for k, ((X, _), layout, name) in enumerate(zip(reproductions, layouts, names))]
     pbar = bar(n_scenes) if bar is not None else None
-    own = isinstance(executor, str)
-    from sim.figures import preload
-
-    preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
-    pool = make_sim_executor(executor, workers, address) if own else executor
     try:
         outcomes = run_scenes(pool, tasks, on_done=None if pbar is None else (lambda _k, _o: pbar.update(1)))
     finally:  # also on an error or Ctrl-C, so the error line starts on a clean line
-        if own:
-            pool.close()
         if pbar is not None:
             pbar.close()
     videos = []
@@ -229,7 +243,12 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
         # the balance's alpha, beta, w; for the ensemble (mccb.ensemble) the paper's balance on all the
         # demonstrations, the reproductions being the mean of its leave-one-out members
         "weights": {"alpha": model.alpha_.tolist(), "beta": model.beta_.tolist(), "w": model.weights_.tolist(),
-                    "balance": model.balance_, "members": len(model.members_)},
+                    "balance": model.balance_, "members": len(model.members_),
+                    # the GMM size, and the held-out error of each size tried when it was chosen (mccb.components)
+                    "n_components": model.n_components_,
+                    "component_search": None if model.component_search_ is None else {
+                        "candidates": list(model.component_search_.candidates),
+                        "held_out_sse": [float(e) for e in model.component_search_.errors]}},
         "n_scenes": n_scenes,
         "seed": seed,
         "prop_range_m": prop_range,
@@ -263,6 +282,8 @@ def summary_table(report: dict[str, Any]) -> str:
     w = report["weights"]
     rows.append(f"success rate {report['success_rate']:.0%} over {report['n_scenes']} new scenes; "
                 f"alpha = {np.round(w['alpha'], 3).tolist()}, w = {np.round(w['w'], 3).tolist()}"
-                + (f" (the mean of {w['members']} leave-one-out models)" if w.get("members") else "") + "; "
+                + (f" (the mean of {w['members']} leave-one-out models)" if w.get("members") else "")
+                + (f", K = {w['n_components']} Gaussians" + (" by cross-validation" if w.get("component_search") else ""))
+                + "; "
                 f"{report['timings_s']['total']:.1f} s")
     return "\n".join(rows)
