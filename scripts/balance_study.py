@@ -28,8 +28,14 @@ combination of feasible reproductions meets every start, goal and via point
 exactly; :class:`Ensemble` asserts it on every reproduction), a larger covariance
 ridge, paper-k over K in {4, 5, 6}, and bagging (``ens-bag``: the mean reproduction
 of the paper's MCCB fitted on each leave-one-out subset of the training fold,
-the library's default since, ``MCCB(weights="ensemble")`` of :mod:`mccb.ensemble`, row
-``ensemble``). The full table::
+the library's default of round 2, :mod:`mccb.ensemble` at K = 5).
+
+Round 3 (issue 11, the sim's RAIL picking lift): bagging at K = 6 and 7
+(``ens-bag-k6``, ``ens-bag-k7``) and bagging with K chosen by the members' own
+held-out error among 4..8 or 3..7 (``ens-cvk``, ``ens-cvk37``). ``ens-cvk`` is the
+library's default now (``MCCB(weights="ensemble")``, ``n_components="auto"``:
+:mod:`mccb.components`), row ``ensemble``; the two are separate implementations of
+one estimator and must agree. The full table::
 
     V=paper,$(python -c "import sys; sys.path.insert(0, 'scripts'); import balance_study as b; print(','.join(b.STUDY))")
     nice -n 19 python scripts/balance_study.py --workers 1 --protocols loo,train --variants $V --out /tmp/bal2
@@ -235,7 +241,35 @@ STUDY: dict = {
     # bagging with the K ensemble 4..6 inside each subset (3 N fits)
     "ens-bag-k456": lambda D, v, c: Ensemble([_paper_model(np.delete(D, j, axis=0), v, {}, K)
                                               for j in range(len(D)) for K in (4, 5, 6)]),
+    # round 3 (issue 11, the sim's picking lift): bagging at a fixed larger GMM size
+    "ens-bag-k6": lambda D, v, c: _bag(D, v, c, 6),
+    "ens-bag-k7": lambda D, v, c: _bag(D, v, c, 7),
+    # bagging with K chosen by the members' own cross-validation error (member j never saw demo j)
+    "ens-cvk": lambda D, v, c: _bag_cv_k(D, v, c, (4, 5, 6, 7, 8)),
+    "ens-cvk37": lambda D, v, c: _bag_cv_k(D, v, c, (3, 4, 5, 6, 7)),
 }
+
+
+def _members(D, v, cache, K):
+    """The paper's MCCB on each leave-one-out subset of ``D`` at K components (cached per K)."""
+    key = ("members", K)
+    if key not in cache:
+        cache[key] = [_paper_model(np.delete(D, j, axis=0), v, {}, K) for j in range(len(D))]
+    return cache[key]
+
+
+def _bag(D, v, cache, K):
+    return Ensemble(_members(D, v, cache, K))
+
+
+def _cv_error(D, v, members) -> float:
+    """Mean SSE of member j reproducing demonstration j from its own start, goal and via points."""
+    return float(np.mean([np.sum((m.reproduce(*constraints_of(D[j], v)) - D[j]) ** 2) for j, m in enumerate(members)]))
+
+
+def _bag_cv_k(D, v, cache, candidates):
+    errors = [_cv_error(D, v, _members(D, v, cache, K)) for K in candidates]
+    return Ensemble(_members(D, v, cache, candidates[int(np.argmin(errors))]))
 
 
 def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
@@ -252,7 +286,7 @@ def fit_all(train: np.ndarray, via_nodes, variants=VARIANTS):
             fitted[v] = STUDY[v](train, via_nodes, cache)
             continue
         if v == ENSEMBLE:  # the library's default (mccb.ensemble; the study's "ens-bag")
-            fitted[v] = MCCB(n_components=N_COMPONENTS, weights=ENSEMBLE, random_state=0).fit(
+            fitted[v] = MCCB(weights=ENSEMBLE, random_state=0).fit(  # its default size: "auto" (mccb.components)
                 train, via_nodes=list(via_nodes))
             alphas[v] = np.asarray(fitted[v].alpha_)
             continue
@@ -309,7 +343,8 @@ def fit_times(variants=VARIANTS, repeat: int = 3) -> dict[str, float]:
                 if v in STUDY:
                     STUDY[v](D, (31, 64), {})
                 else:
-                    MCCB(n_components=N_COMPONENTS, weights=v, random_state=0).fit(D, via_nodes=[31, 64])
+                    # the library's own defaults: K = 5 for an alpha objective, "auto" for the ensemble
+                    MCCB(weights=v, random_state=0).fit(D, via_nodes=[31, 64])
                 times.append(time.perf_counter() - t0)
             out[v] = statistics.median(times)
     return out

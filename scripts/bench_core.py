@@ -6,8 +6,11 @@ Prints, measured side by side in this run:
   ``MCCB.reproduce``) against the same QP solved by a fresh cvxpy problem per
   call (build + solve, as a user would without mccb); target: >= 100x faster;
 * ``fit`` with the paper's balance (``weights="paper"``: GMMs, beta, the alpha
-  search) and with the default (``weights="auto"``, :data:`mccb.balancing.DEFAULT_BALANCE`);
-  target: < 1 s each. BLAS is pinned to one thread.
+  search), with the default (``weights="auto"``, :data:`mccb.balancing.DEFAULT_BALANCE`,
+  its GMM size chosen among 4 to 8 by its leave-one-out members, :mod:`mccb.components`),
+  the default at the paper's fixed size (``n_components=5``), and the default with its
+  leave-one-out models on a two-process pool (``executor=LocalExecutor(2)``);
+  target: < 1 s each. BLAS is pinned to one thread per process.
 
 Usage: ``python scripts/bench_core.py [--rail-dir DIR]``. Exits 1 if a target is missed.
 """
@@ -57,6 +60,11 @@ def main() -> int:
     threadpool_limits(1)
     fit_time, model = timed(lambda: mccb.MCCB(weights="paper", random_state=0).fit(D, via_nodes=via_nodes), 5)
     auto_time, auto = timed(lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes), 5)
+    k5_time, _ = timed(lambda: mccb.MCCB(n_components=5, random_state=0).fit(D, via_nodes=via_nodes), 5)
+    from mccb.parallel import LocalExecutor
+
+    with LocalExecutor(2) as pool:
+        pool_time, _ = timed(lambda: mccb.MCCB(random_state=0).fit(D, via_nodes=via_nodes, executor=pool), 5)
     start, goal, via = D[0, 0], D[0, -1], {k: D[0, k] for k in via_nodes}
     model.reproduce(start, goal, via)  # warm caches
     kkt_time, X_kkt = timed(lambda: model.reproduce(start, goal, via), 200)
@@ -79,9 +87,14 @@ def main() -> int:
     print(f"  fit(weights='paper')          : {fit_time:9.3f} s   (median of 5, target < 1 s)")
     print(f"    alpha = {np.round(model.alpha_, 4).tolist()}, beta = {np.round(model.beta_, 4).tolist()}, "
           f"{model.alpha_search_.n_evaluations} evaluations")
+    search = auto.component_search_
     print(f"  fit(weights='auto')           : {auto_time:9.3f} s   (median of 5, target < 1 s; "
           f"balance {mccb.balancing.DEFAULT_BALANCE!r}, {auto_time / fit_time:.2f} x the paper's)")
-    print(f"    alpha = {np.round(auto.alpha_, 4).tolist()}, {auto.alpha_search_.n_evaluations} evaluations")
+    print(f"    K = {auto.n_components_} of {list(search.candidates)} (held-out SSE "
+          f"{np.round(search.errors, 4).tolist()}), alpha = {np.round(auto.alpha_, 4).tolist()}")
+    print(f"  fit(n_components=5)           : {k5_time:9.3f} s   (the default at the paper's K: N + 1 fits)")
+    print(f"  fit(weights='auto'), 2 procs  : {pool_time:9.3f} s   (executor=LocalExecutor(2): "
+          f"{auto_time / pool_time:.2f} x faster than in one process)")
     ok = min(ratio, cold_ratio) >= 100 and fit_time < 1.0 and auto_time < 1.0
     print("  targets:", "met" if ok else "MISSED")
     return 0 if ok else 1

@@ -8,7 +8,8 @@ protocol) into a temporary folder, copies the small files they wrote
 markers ``<!-- results:<protocol>:begin -->`` and ``<!-- results:<protocol>:end -->``
 with the tables of that ``summary.md``. Nothing is typed by hand.
 
-Usage (from the project root, about 30 s on two cores)::
+Usage (from the project root, about 6 minutes on two cores: the default MCCB chooses its GMM size
+by leave-one-out inside every fold)::
 
     python scripts/make_results.py [--rail-dir DIR] [--workers N]
 """
