@@ -20,7 +20,7 @@ starts EM from the GMMs of all N demonstrations at the same K and its alpha
 search from their alpha (a local pattern search instead of the grid): the
 members of one K differ from the full-data model by one demonstration.
 
-Long demonstrations: the choice runs on at most :data:`SELECTION_NODES` nodes, an
+Long demonstrations: the choice runs on at most :data:`SELECTION_NODES` (100) nodes, an
 even subsample of the demonstrations that keeps every constrained node
 (:func:`selection_nodes`; the paper's 100-node data is used whole), and the
 members are then fitted on the whole demonstrations at the chosen K. K counts
@@ -50,8 +50,9 @@ __all__ = ["COMPONENT_CANDIDATES", "FALLBACK_COMPONENTS", "SELECTION_NODES", "Co
 COMPONENT_CANDIDATES = (4, 5, 6, 7, 8)
 #: ``"auto"`` with too few demonstrations to cross-validate: the paper protocol's size.
 FALLBACK_COMPONENTS = 5
-#: Most nodes the choice of K runs on (longer demonstrations are subsampled for it).
-SELECTION_NODES = 200
+#: Most nodes the choice of K runs on (longer demonstrations are subsampled for it): the
+#: resolution of the paper's data, at which the choice was measured.
+SELECTION_NODES = 100
 
 
 @dataclass(frozen=True)

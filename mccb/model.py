@@ -274,7 +274,7 @@ class MCCB(BaseEstimator):
             return self
         # n_components chosen by the leave-one-out models' held-out error (mccb.components);
         # for the ensemble those models are its members. All |K| N fits are independent tasks.
-        # Long demonstrations are subsampled for the choice (SELECTION_NODES), the members refitted.
+        # Long demonstrations are subsampled for the choice (SELECTION_NODES), the members refitted whole.
         keep = selection_nodes(T, nodes)
         Ds, nodes_s = D[:, keep], np.searchsorted(keep, nodes)
         jobs = [(self._member(K) if ensemble else self._clone(K), np.delete(Ds, j, axis=0))

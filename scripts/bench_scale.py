@@ -9,7 +9,8 @@ memory (tracemalloc: every numpy allocation) of
 * ``fit(weights="paper")``: one model (GMMs, beta, the alpha search), the model the
   solver rows below use;
 * ``fit(weights="auto")``: the default, the leave-one-out ensemble of
-  :mod:`mccb.ensemble` (N + 1 paper fits);
+  :mod:`mccb.ensemble` at the GMM size its members choose (:mod:`mccb.components`:
+  |K| N paper fits on at most 100 nodes, then N + 1 at T);
 * ``reproduce`` with new via nodes (the banded factorisation included);
 * ``reproduce`` with bounds: a lower bound lifting the path between the picks by
   1 cm and ``max_step`` at 0.8 of the free path's largest step
