@@ -1,6 +1,6 @@
 """The README's report screenshot and video frame (docs/report/report.png, docs/report/video_frame.png).
 
-Runs ``mccb run picking`` on the RAIL recordings (a run with a failed scene), opens its
+Runs ``mccb run picking`` on the RAIL recordings (4 scenes), opens its
 report.html in Debian's headless chromium (selenium) and saves a screenshot, then saves
 the last frame of the first scene's video (caption, legend and verdict). A PNG over
 200 kB is palette-quantised.
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     docs.mkdir(parents=True, exist_ok=True)
     code = sim_main(["run", "picking", "--demos", str(Path(args.rail_dir) / "subject_5_picking.mat"),
                      "--scenes", str(args.scenes), "--out", str(out), "--force"])
-    if code not in (0, 1):  # 1: a scene failed its verdict, which is what this figure shows
+    if code not in (0, 1):  # 1: a scene failed its verdict (the report shows it; not an error here)
         return code
     shot = screenshot(out / "report.html", docs / "report.png")
     import imageio.v3 as iio
