@@ -363,7 +363,8 @@ class MCCB(BaseEstimator):
         Handy for comparing the paper's five approaches on one fit.
         """
         self._check_fitted()
-        other = MCCB(self.n_components, weights, self.reg_covar, self.alpha_resolution, self.random_state,
+        # at this model's fitted size: the copy shares its encoding
+        other = MCCB(self.n_components_, weights, self.reg_covar, self.alpha_resolution, self.random_state,
                      self.coordinates, self.max_em_samples)
         other.encoding_, other.n_nodes_, other.n_dims_ = self.encoding_, self.n_nodes_, self.n_dims_
         other.n_components_ = self.n_components_
