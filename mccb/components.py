@@ -15,10 +15,12 @@ where :math:`X_r^{(-j),K}` is the model fitted on the demonstrations without
 :math:`X_d^j` from its own start, goal and via points: the held-out error a new
 situation asks about. The leave-one-out models are the ensemble's members
 (:mod:`mccb.ensemble`), so for the default balance the selection costs no model
-the ensemble does not need, only the candidates' (|K| (N + 1) fits). Each member
-starts EM from the GMMs of all N demonstrations at the same K and its alpha
-search from their alpha (a local pattern search instead of the grid): the
-members of one K differ from the full-data model by one demonstration.
+the ensemble does not need, only the other candidates' (|K| N + 1 fits in all).
+Each member is fitted from scratch, exactly as ``MCCB(n_components=K,
+weights="paper")`` on the other N - 1: nothing it starts from has seen the
+demonstration it is scored on. (Starting the members' EM and alpha search from
+the model of all N demonstrations made the fit 30 % faster but leaked the held-out
+demonstration into the choice, which then favoured larger K; not adopted.)
 
 Long demonstrations: the choice runs on at most :data:`SELECTION_NODES` (100) nodes, an
 even subsample of the demonstrations that keeps every constrained node
