@@ -258,10 +258,11 @@ class MCCB(BaseEstimator):
         D = check_demonstrations(D)
         N, T, n = D.shape
         nodes = _balancing_nodes(via_nodes, T)
-        candidates = candidates_of(self._n_components(), T)
+        spec = self._n_components()
+        candidates = candidates_of(spec, T)
         self.component_search_: ComponentSearch | None = None
         if len(candidates) > 1 and N < MIN_DEMONSTRATIONS:
-            if not isinstance(self._n_components(), str):
+            if not isinstance(spec, str):
                 raise InvalidInputError(
                     f"choosing n_components among {list(candidates)} cross-validates over the demonstrations "
                     f"and needs at least {MIN_DEMONSTRATIONS}, got {N}: give one n_components")

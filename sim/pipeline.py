@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import json
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
@@ -177,94 +178,83 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
             robot=None, limits=None, workers=None, executor="local", address=None):
     t_loaded = time.perf_counter()
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
-    from sim.figures import preload
-    from sim.worker import make_sim_executor
-
-    own = isinstance(executor, str)
-    preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
-    pool = make_sim_executor(executor, workers, address) if own else executor
-    try:
-        return _learn_and_track(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, bar,
-                                t_start, t_loaded, robot, limits, pool)
-    finally:  # also on an error or Ctrl-C
-        if own:
-            pool.close()
-
-
-def _learn_and_track(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, bar, t_start,
-                     t_loaded, robot, limits, pool):
     from mccb.parallel import single_threaded
+    from sim.figures import preload
     from sim.html_report import MAX_SCENE_FIGURES, save_demonstrations, save_scene
-    from sim.worker import SceneTask, run_scenes
+    from sim.worker import SceneTask, make_sim_executor, run_scenes
 
-    with single_threaded():  # one BLAS thread, as in the workers: the same numbers on any machine load
-        model = learn_skill(data, executor=pool)  # the leave-one-out models on the pool's workers
-    with folder.file("skill.npz") as tmp:
-        model.save(tmp)
-    t_learned = time.perf_counter()
-    layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
-    save_demonstrations(folder, data.D)  # for report.html's figures
+    preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
+    # our own pool (closed at the end, also on an error or Ctrl-C), or the caller's (left open)
+    own = make_sim_executor(executor, workers, address) if isinstance(executor, str) else nullcontext(executor)
+    with own as pool:
+        with single_threaded():  # one BLAS thread, as in the workers: the same numbers on any machine load
+            model = learn_skill(data, executor=pool)  # the leave-one-out models on the pool's workers
+        with folder.file("skill.npz") as tmp:
+            model.save(tmp)
+        t_learned = time.perf_counter()
+        layouts = random_layouts(data.layout, n_scenes, seed, prop_range, start_range)
+        save_demonstrations(folder, data.D)  # for report.html's figures
 
-    # -- scenes: reproduced here, tracked on the executor (see sim.worker) ---------------
-    out = folder.out
-    with single_threaded():
-        reproductions = [reproduce_in_scene(model, layout, data.via_nodes) for layout in layouts]
-    t_reproduced = time.perf_counter()
-    names = [f"scene_{k:02d}.mp4" if video == "all" or (video == "first" and k == 0) else None
-             for k in range(n_scenes)]
-    tasks = [SceneTask(X=X, layout=layout, via_nodes=tuple(data.via_nodes), duration=data.duration, video=name,
-                       video_path=None if name is None else str(out / name), camera=camera, robot=robot,
-                       limits=limits, caption={"scene": k, "n_scenes": n_scenes, "method": "mccb"}, trace=True,
-                       figures=k < MAX_SCENE_FIGURES)  # the report shows these unless others fail
-             for k, ((X, _), layout, name) in enumerate(zip(reproductions, layouts, names))]
-    pbar = bar(n_scenes) if bar is not None else None
-    try:
-        outcomes = run_scenes(pool, tasks, on_done=None if pbar is None else (lambda _k, _o: pbar.update(1)))
-    finally:  # also on an error or Ctrl-C, so the error line starts on a clean line
-        if pbar is not None:
-            pbar.close()
-    videos = []
-    for name, outcome in zip(names, outcomes):
-        if name is not None and outcome.video_bytes is not None:
-            with folder.file(name) as tmp:
-                tmp.write_bytes(outcome.video_bytes)
-            videos.append(name)
-    t_reproduce, t_sim = t_reproduced - t_learned, time.perf_counter() - t_reproduced
-    scenes = [{"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
-               "report": outcome.report} for k, ((X, bounded), outcome) in enumerate(zip(reproductions, outcomes))]
-    for scene, outcome in zip(scenes, outcomes):
-        save_scene(folder, scene, outcome.trace)  # scene_XX.json, scene_XX_trace.npz for report.html
-    vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
-    report = {
-        "schema": RUN_SCHEMA,
-        "skill": skill,
-        "demonstrations": {"source": data.source, "count": len(data.raw), "duration_s": round(data.duration, 4),
-                           "via_nodes": data.via_nodes, "n_nodes": N_NODES},
-        # the balance's alpha, beta, w; for the ensemble (mccb.ensemble) the paper's balance on all the
-        # demonstrations, the reproductions being the mean of its leave-one-out members
-        "weights": {"alpha": model.alpha_.tolist(), "beta": model.beta_.tolist(), "w": model.weights_.tolist(),
-                    "balance": model.balance_, "members": len(model.members_),
-                    # the GMM size, and the held-out error of each size tried when it was chosen (mccb.components)
-                    "n_components": model.n_components_,
-                    "component_search": None if model.component_search_ is None else {
-                        "candidates": list(model.component_search_.candidates),
-                        "held_out_sse": [float(e) for e in model.component_search_.errors]}},
-        "n_scenes": n_scenes,
-        "seed": seed,
-        "prop_range_m": prop_range,
-        "start_range_m": start_range,
-        "success_rate": float(np.mean([s["report"]["success"] for s in scenes])),
-        "robot": scenes[0]["report"]["robot"],  # mccb.sim.report/2: the verdict's checks
-        "most_failed_check": most_failed([s["report"] for s in scenes])[0],
-        "via_hit_rate": float(np.mean(vias)) if vias else None,
-        "scenes": scenes,
-        "videos": sorted(videos),
-        "timings_s": {"load": round(t_loaded - t_start, 3), "learn": round(t_learned - t_loaded, 3),
-                      "reproduce": round(t_reproduce, 3), "simulate": round(t_sim, 3),
-                      "total": round(time.perf_counter() - t_start, 3)},
-    }
-    folder.write_text("report.json", json.dumps(report, indent=1) + "\n")
-    return report, {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}
+        # -- scenes: reproduced here, tracked on the executor (see sim.worker) ---------------
+        out = folder.out
+        with single_threaded():
+            reproductions = [reproduce_in_scene(model, layout, data.via_nodes) for layout in layouts]
+        t_reproduced = time.perf_counter()
+        names = [f"scene_{k:02d}.mp4" if video == "all" or (video == "first" and k == 0) else None
+                 for k in range(n_scenes)]
+        tasks = [SceneTask(X=X, layout=layout, via_nodes=tuple(data.via_nodes), duration=data.duration, video=name,
+                           video_path=None if name is None else str(out / name), camera=camera, robot=robot,
+                           limits=limits, caption={"scene": k, "n_scenes": n_scenes, "method": "mccb"}, trace=True,
+                           figures=k < MAX_SCENE_FIGURES)  # the report shows these unless others fail
+                 for k, ((X, _), layout, name) in enumerate(zip(reproductions, layouts, names))]
+        pbar = bar(n_scenes) if bar is not None else None
+        try:
+            outcomes = run_scenes(pool, tasks, on_done=None if pbar is None else (lambda _k, _o: pbar.update(1)))
+        finally:  # also on an error or Ctrl-C, so the error line starts on a clean line
+            if pbar is not None:
+                pbar.close()
+        videos = []
+        for name, outcome in zip(names, outcomes):
+            if name is not None and outcome.video_bytes is not None:
+                with folder.file(name) as tmp:
+                    tmp.write_bytes(outcome.video_bytes)
+                videos.append(name)
+        t_reproduce, t_sim = t_reproduced - t_learned, time.perf_counter() - t_reproduced
+        scenes = [{"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
+                   "report": outcome.report} for k, ((X, bounded), outcome) in enumerate(zip(reproductions, outcomes))]
+        for scene, outcome in zip(scenes, outcomes):
+            save_scene(folder, scene, outcome.trace)  # scene_XX.json, scene_XX_trace.npz for report.html
+        vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
+        report = {
+            "schema": RUN_SCHEMA,
+            "skill": skill,
+            "demonstrations": {"source": data.source, "count": len(data.raw), "duration_s": round(data.duration, 4),
+                               "via_nodes": data.via_nodes, "n_nodes": N_NODES},
+            # the balance's alpha, beta, w; for the ensemble (mccb.ensemble) the paper's balance on all the
+            # demonstrations, the reproductions being the mean of its leave-one-out members
+            "weights": {"alpha": model.alpha_.tolist(), "beta": model.beta_.tolist(), "w": model.weights_.tolist(),
+                        "balance": model.balance_, "members": len(model.members_),
+                        # the GMM size, and the held-out error of each size tried when it was chosen (mccb.components)
+                        "n_components": model.n_components_,
+                        "component_search": None if model.component_search_ is None else {
+                            "candidates": list(model.component_search_.candidates),
+                            "held_out_sse": [float(e) for e in model.component_search_.errors]}},
+            "n_scenes": n_scenes,
+            "seed": seed,
+            "prop_range_m": prop_range,
+            "start_range_m": start_range,
+            "success_rate": float(np.mean([s["report"]["success"] for s in scenes])),
+            "robot": scenes[0]["report"]["robot"],  # mccb.sim.report/2: the verdict's checks
+            "most_failed_check": most_failed([s["report"] for s in scenes])[0],
+            "via_hit_rate": float(np.mean(vias)) if vias else None,
+            "scenes": scenes,
+            "videos": sorted(videos),
+            "timings_s": {"load": round(t_loaded - t_start, 3), "learn": round(t_learned - t_loaded, 3),
+                          "reproduce": round(t_reproduce, 3), "simulate": round(t_sim, 3),
+                          "total": round(time.perf_counter() - t_start, 3)},
+        }
+        folder.write_text("report.json", json.dumps(report, indent=1) + "\n")
+        return report, {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}
 
 
 def summary_table(report: dict[str, Any]) -> str:

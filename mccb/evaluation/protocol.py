@@ -259,8 +259,9 @@ def run_skill(task: SkillTask) -> SkillResult:
     full: MCCB | None = None  # a model fitted on all N demonstrations
     if task.protocol == "train":
         fitted, auto, full = fit_methods(D, methods, via_nodes)
-        if _balanced(fitted, auto) is not None:
-            weights.append(_weight_record(task, _balanced(fitted, auto), None))
+        balanced = _balanced(fitted, auto)
+        if balanced is not None:
+            weights.append(_weight_record(task, balanced, None))
         for m in methods:
             if isinstance(fitted[m], MCCB):  # every demonstration under its own points, one factorisation
                 reproductions[m][:] = fitted[m].reproduce_batch(D[:, 0], D[:, -1], {k: D[:, k] for k in via_nodes})
@@ -272,8 +273,9 @@ def run_skill(task: SkillTask) -> SkillResult:
         for j in range(N):
             train = np.delete(D, j, axis=0)
             fitted, auto, _ = fit_methods(train, methods, via_nodes)
-            if _balanced(fitted, auto) is not None:
-                weights.append(_weight_record(task, _balanced(fitted, auto), j))
+            balanced = _balanced(fitted, auto)
+            if balanced is not None:
+                weights.append(_weight_record(task, balanced, j))
             start, goal, via = constraints_of(D[j], via_nodes)
             for m in methods:
                 reproductions[m][j] = fitted[m].reproduce(start, goal, via)
