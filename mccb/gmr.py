@@ -24,25 +24,31 @@ standard one (Cohn et al. 1996). Eq. (5) weighs the component covariances by
 of the data) keeps every :math:`\\hat\\Sigma_y(t)` invertible, so the Mahalanobis
 costs of eqs. (14)-(16) always exist.
 
-The mixture is fitted by EM (scikit-learn's :class:`~sklearn.mixture.GaussianMixture`)
-on standardised data (each column centred and scaled to unit variance, mapped
-back exactly afterwards), so that time indices and metre-scale positions are on
-a par. It is initialised by splitting time into K equal bins (the usual
-choice in programming by demonstration), which makes the fit deterministic.
+The mixture is fitted by EM (:mod:`mccb.mixture`: scikit-learn's
+:class:`~sklearn.mixture.GaussianMixture` iteration, batched over the coordinates
+of a model, checked against scikit-learn in the tests) on standardised data (each
+column centred and scaled to unit variance, mapped back exactly afterwards), so
+that time indices and metre-scale positions are on a par. It is initialised by
+splitting time into K equal bins (the usual choice in programming by
+demonstration), which makes the fit deterministic.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from scipy.special import logsumexp
-from sklearn.mixture import GaussianMixture
 
-from mccb.validation import check_positive_int
 from mccb.exceptions import InvalidInputError, NotFittedError
+from mccb.mixture import MixtureFit, fit_mixtures
+from mccb.validation import check_positive_int
 
-__all__ = ["GaussianMixtureRegression", "GMRPrediction"]
+__all__ = ["GaussianMixtureRegression", "GMRPrediction", "fit_regressions"]
+
+#: EM stops when the mean log-likelihood changes by less than this (scikit-learn's default).
+EM_TOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -108,11 +114,16 @@ class GaussianMixtureRegression:
             t: (M,) times.
             Y: (M, n) outputs.
         """
+        return fit_regressions([self], [t], [Y])[0]
+
+    def _standardised(self, t: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Checked, standardised EM samples, their centre and scale, and the initial parameters."""
         t = np.asarray(t, dtype=float).reshape(-1)
         Y = np.asarray(Y, dtype=float)
         if Y.ndim != 2 or Y.shape[0] != t.shape[0]:
             raise InvalidInputError(f"GMR needs t of shape (M,) and Y of shape (M, n); got {t.shape} and {Y.shape}")
         K = check_positive_int(self.n_components, "n_components")
+        check_positive_int(self.max_iter, "max_iter")
         if self.init not in ("time", "kmeans"):
             raise InvalidInputError(f"init must be 'time' or 'kmeans', got {self.init!r}")
         n_bins_with_data = len(np.unique(t))
@@ -130,25 +141,29 @@ class GaussianMixtureRegression:
             Zs = Zs[:: -(-len(Zs) // int(self.max_em_samples))]  # every k-th sample, k = ceil(M / max)
             if len(np.unique(Zs[:, 0])) < K:
                 raise InvalidInputError(f"max_em_samples={self.max_em_samples} leaves fewer than {K} distinct times")
+        init = self._time_based_init(Zs, K) if self.init == "time" else self._kmeans_init(Zs, K)
+        return Zs, center, scale, init
 
-        kwargs: dict = {}
-        if self.init == "time":
-            kwargs = self._time_based_init(Zs, K)
-        gmm = GaussianMixture(
-            n_components=K,
-            covariance_type="full",
-            reg_covar=self.reg_covar,
-            max_iter=self.max_iter,
-            random_state=self.random_state,
-            **kwargs,
-        )
-        gmm.fit(Zs)
+    def _kmeans_init(self, Zs: np.ndarray, K: int) -> dict:
+        """scikit-learn's default start: responsibilities from one seeded k-means fit, then one M-step."""
+        from sklearn.cluster import KMeans
+
+        labels = KMeans(n_clusters=K, n_init=1, random_state=self.random_state).fit(Zs).labels_
+        resp = np.eye(K)[labels]
+        nk = resp.sum(axis=0) + 10 * np.finfo(float).eps
+        means = resp.T @ Zs / nk[:, None]
+        cov = np.stack([(resp[:, k] * (Zs - means[k]).T) @ (Zs - means[k]) / nk[k] for k in range(K)])
+        cov += np.eye(Zs.shape[1]) * self.reg_covar
+        return {"means_init": means, "precisions_init": np.linalg.inv(cov), "weights_init": nk / nk.sum()}
+
+    def _set_fit(self, fit: MixtureFit, center: np.ndarray, scale: np.ndarray) -> None:
+        """Map a fit on standardised samples back to the data's units."""
         S = np.diag(scale)
-        self.priors_ = gmm.weights_.copy()
-        self.means_ = center + gmm.means_ * scale
-        self.covariances_ = S @ gmm.covariances_ @ S
+        self.priors_ = fit.weights.copy()
+        self.means_ = center + fit.means * scale
+        self.covariances_ = S @ fit.covariances @ S
         self.scale_ = scale[1:].copy()
-        return self
+        self.n_iter_, self.converged_ = fit.n_iter, fit.converged
 
     def _time_based_init(self, Zs: np.ndarray, K: int) -> dict:
         edges = np.quantile(Zs[:, 0], np.linspace(0.0, 1.0, K + 1))
@@ -190,3 +205,27 @@ class GaussianMixtureRegression:
         n = mu_y.shape[1]
         cov = 0.5 * (cov + np.swapaxes(cov, 1, 2)) + np.eye(n)[None] * (self.reg_covar * self.scale_**2)[None, :, None]
         return GMRPrediction(mean=mean, covariance=cov)
+
+
+def fit_regressions(models: Sequence[GaussianMixtureRegression], ts: Sequence[np.ndarray],
+                    Ys: Sequence[np.ndarray]) -> list[GaussianMixtureRegression]:
+    """``[m.fit(t, Y) for ...]``, with the EM of models of one size and dimension run as one batch.
+
+    Each model is standardised and initialised on its own; models that share K, the
+    sample dimension, ``reg_covar`` and ``max_iter`` run EM together
+    (:func:`mccb.mixture.fit_mixtures`, scikit-learn's iteration: about 3x faster than
+    one :class:`~sklearn.mixture.GaussianMixture` per coordinate). Returns the models.
+    """
+    prepared = [m._standardised(t, Y) for m, t, Y in zip(models, ts, Ys)]
+    groups: dict[tuple, list[int]] = {}
+    for i, (m, (Zs, _, _, _)) in enumerate(zip(models, prepared)):
+        groups.setdefault((int(m.n_components), Zs.shape[1], float(m.reg_covar), int(m.max_iter)), []).append(i)
+    for (_, _, reg_covar, max_iter), idx in groups.items():
+        inits = [prepared[i][3] for i in idx]
+        fits = fit_mixtures([prepared[i][0] for i in idx], np.stack([p["weights_init"] for p in inits]),
+                            np.stack([p["means_init"] for p in inits]),
+                            np.stack([p["precisions_init"] for p in inits]), reg_covar=reg_covar, tol=EM_TOL,
+                            max_iter=max_iter)
+        for i, fit in zip(idx, fits):
+            models[i]._set_fit(fit, prepared[i][1], prepared[i][2])
+    return list(models)

@@ -29,7 +29,7 @@ from mccb.components import FALLBACK_COMPONENTS, ComponentSearch, candidates_of,
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.ensemble import ENSEMBLE, MIN_DEMONSTRATIONS, fit_members, fit_subsets, mean_reproduction
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError, NotFittedError, SolverError
-from mccb.gmr import GaussianMixtureRegression
+from mccb.gmr import GaussianMixtureRegression, fit_regressions
 from mccb.objective import CoordinateCost
 from mccb.solvers import BoundedSolver, EqualitySolver
 from mccb.threads import single_threaded
@@ -91,17 +91,16 @@ def encode(
     GMR is still read at every row.
     """
     N, T, n = demos.shape
-    costs, gmms = [], []
-    for coord in coordinates:
-        A = coord.operator(T)
-        Y = np.concatenate([np.asarray(A @ X) for X in demos])  # (N R, n)
-        t_rows = node_times(A.shape[0], T)
-        gmr = GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, random_state=random_state,
-                                        max_em_samples=max_em_samples)
-        gmr.fit(np.tile(t_rows, N), Y)
+    operators = [coord.operator(T) for coord in coordinates]
+    rows = [node_times(A.shape[0], T) for A in operators]
+    gmms = [GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, random_state=random_state,
+                                      max_em_samples=max_em_samples) for _ in coordinates]
+    fit_regressions(gmms, [np.tile(t_rows, N) for t_rows in rows],  # one EM batch for all coordinates
+                    [np.concatenate([np.asarray(A @ X) for X in demos]) for A in operators])  # (N R, n) each
+    costs = []
+    for coord, A, t_rows, gmr in zip(coordinates, operators, rows, gmms):
         pred = gmr.predict(t_rows)
         costs.append(CoordinateCost(coord.name, A, pred.mean, pred.covariance))
-        gmms.append(gmr)
     return Encoding(costs=tuple(costs), gmms=tuple(gmms))
 
 
