@@ -146,7 +146,7 @@ def search_alpha(
     grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
     if solver.n_nodes * solver.n_dims > EXACT_SEARCH_UNKNOWNS:
         return _surrogate_search(error, grid, resolution, tolerance)
-    errors = np.array([error(a) for a in grid])
+    errors = error.many(grid)
     best = int(np.argmin(errors))
     alpha, best_error = grid[best].copy(), float(errors[best])
     grid_error = best_error
@@ -168,6 +168,19 @@ class _ExactError:
     @property
     def n_solved(self) -> int:
         return len(self._cache)
+
+    def many(self, alphas: np.ndarray) -> np.ndarray:
+        """The errors at each row of ``alphas``, the new ones solved in one batch
+        (:meth:`mccb.solvers.EqualitySolver.solve_many`)."""
+        keys = [np.asarray(a, dtype=float).tobytes() for a in alphas]
+        new = [i for i, k in enumerate(keys) if k not in self._cache]
+        new = [i for j, i in enumerate(new) if keys[i] not in {keys[n] for n in new[:j]}]
+        if new:
+            X, ok = self.solver.solve_many(alphas[new] / self.beta, self.nodes, self.values)
+            sse = np.where(ok, np.sum((X - self.demos[None]) ** 2, axis=(1, 2, 3)), np.inf)
+            for i, e in zip(new, sse):
+                self._cache[keys[i]] = float(e)
+        return np.array([self._cache[k] for k in keys])
 
     def __call__(self, alpha: np.ndarray, learn: Callable[[np.ndarray], object] | None = None) -> float:
         key = np.asarray(alpha, dtype=float).tobytes()

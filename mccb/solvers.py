@@ -204,6 +204,54 @@ class EqualitySolver:
         return X[0] if single else X
 
 
+    def solve_many(self, weights: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve` for many weight vectors at once (the alpha search's grid).
+
+        The G banded systems are assembled in a few array operations (the weighted
+        bands, the fixed pattern and the coupling to the fixed entries are linear in the
+        weights), then each is factorised by LAPACK; the same numbers as G calls of
+        :meth:`solve`, up to rounding, at about a fifth of the cost at 100 nodes.
+
+        Args:
+            weights: (G, C) non-negative weights, one row per problem.
+            nodes: (m,) fixed node indices.
+            values: (B, m, n) fixed positions.
+
+        Returns:
+            ``(X, ok)``: (G, B, T, n) trajectories and (G,) whether each problem has a
+            unique minimiser (``solve`` raises :class:`InfeasibleProblemError` where it is
+            False; X is NaN there).
+        """
+        W = np.atleast_2d(np.asarray(weights, dtype=float))
+        nodes = np.asarray(nodes, dtype=np.intp)
+        values = np.asarray(values, dtype=float)
+        G, B, (C, bw1, N) = W.shape[0], values.shape[0], self._bands.shape
+        V = values.reshape(B, len(nodes) * self.n_dims).T  # (k, B)
+        fixed_idx, fixed, zero_flat = self._pattern(nodes)
+        per_coordinate = [self._columns(band, fixed_idx) for band in self._bands]
+        rows, cols = per_coordinate[0][:2]  # the same positions for every coordinate: the band's
+        vals = W @ np.stack([c[2] for c in per_coordinate])  # (G, nnz)
+        ab = (W @ self._bands.reshape(C, -1)).reshape(G, bw1, N)
+        d = ab[:, 0].mean(axis=1)
+        d[d == 0] = 1.0
+        ab.reshape(G, -1)[:, zero_flat] = 0.0
+        ab[:, 0, fixed_idx] = d[:, None]
+        coupling = np.zeros((G, N, len(fixed_idx)))
+        coupling[:, rows, cols] = vals  # H_{:,C} (each entry once)
+        rhs0 = W @ self._g
+        rhs0[:, fixed] = 0.0
+        rhs = rhs0[:, :, None] - coupling @ V  # (G, N, B)
+        rhs[:, fixed_idx, :] = d[:, None, None] * V[None]
+        out = np.full((G, N, B), np.nan)
+        ok = np.ones(G, dtype=bool)
+        for g in range(G):
+            factor, info = _pbtrf(ab[g], lower=1)
+            if info != 0:
+                ok[g] = False
+                continue
+            out[g], info = _pbtrs(factor, rhs[g], lower=1)
+        return out.transpose(0, 2, 1).reshape(G, B, self.n_nodes, self.n_dims), ok
+
 class ConvexSolver:
     """cvxpy solver for reproductions with inequality constraints (the reference).
 
