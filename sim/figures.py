@@ -116,6 +116,23 @@ def _line(ax, P, i, j, **kw):
         ax.plot(P[:, i], P[:, j], **kw)
 
 
+def _lines(ax, paths, i, j, **kw):
+    """Many paths as one collection (one artist: a 40-scene run's figure draws in a third of
+    the time of one line per path)."""
+    segs = [np.asarray(P, float).reshape(-1, 3) for P in paths]
+    if not segs:
+        return
+    if i is None:
+        from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+        ax.add_collection3d(Line3DCollection(segs, **kw), autolim=True)
+    else:
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection([S[:, [i, j]] for S in segs], **kw), autolim=True)
+        ax.autoscale_view()
+
+
 def _points(ax, P, i, j, **kw):
     P = np.asarray(P, float).reshape(-1, 3)
     if len(P) == 0:
@@ -135,11 +152,13 @@ def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequ
     via_pts = np.concatenate([np.asarray(v, float).reshape(-1, 3) for v in via]) if len(via) else np.zeros((0, 3))
     goal_pts = np.asarray(goals, float).reshape(-1, 3)
 
+    ok_paths = [X for X, ok in zip(reproductions, passed) if ok]
+    failed_paths = [X for X, ok in zip(reproductions, passed) if not ok]
+
     def draw(ax, i, j):
-        for d in demos:
-            _line(ax, d, i, j, color=DEMO, lw=1.0)
-        for X, ok in sorted(zip(reproductions, passed), key=lambda p: not p[1]):  # failed ones on top
-            _line(ax, X, i, j, color=ACHIEVED if ok else FAILED, lw=1.2, alpha=0.85)
+        _lines(ax, demos, i, j, color=DEMO, lw=1.0)
+        _lines(ax, ok_paths, i, j, color=ACHIEVED, lw=1.2, alpha=0.85)
+        _lines(ax, failed_paths, i, j, color=FAILED, lw=1.2, alpha=0.85)  # failed ones on top
         _points(ax, via_pts, i, j, marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8)
         _points(ax, goal_pts, i, j, marker="x", s=14, color="k", linewidths=0.8)
 
@@ -217,7 +236,8 @@ def timeseries_figure(path: str | Path, trace: dict[str, np.ndarray], report: di
 def via_figure(path: str | Path, scenes: Sequence[dict[str, Any]]) -> Path:
     """Closest approach (mm) of every scene to each via point, against the tolerance."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 2.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(8, 2.8))
+    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.17, top=0.96)  # fixed: see _four_views
     nodes = sorted({v["node"] for s in scenes for v in s["report"]["via_points"]})
     width = 0.8 / max(1, len(nodes))
     tol = None
@@ -236,7 +256,12 @@ def via_figure(path: str | Path, scenes: Sequence[dict[str, Any]]) -> Path:
         ax.axhline(1e3 * tol, color=FAILED, ls="--", lw=1, label=f"tolerance {1e3 * tol:.0f} mm")
     ax.set_xlabel("scene", fontsize=8)
     ax.set_ylabel("closest approach (mm)", fontsize=8)
-    ax.set_xticks([s["scene"] for s in scenes])
+    if len(scenes) <= 20:
+        ax.set_xticks([s["scene"] for s in scenes])
+    else:  # a tick per scene would crowd the axis (and each tick is an artist to draw)
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=20, integer=True))
     ax.tick_params(labelsize=7)
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7, frameon=False, loc="upper right")
@@ -248,7 +273,8 @@ def via_figure(path: str | Path, scenes: Sequence[dict[str, Any]]) -> Path:
 def weights_figure(path: str | Path, weights: dict[str, Sequence[float]]) -> Path:
     """``alpha``, ``beta`` and ``w`` of the learned skill, one bar per coordinate."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(8, 2.4), layout="constrained")
+    fig, axes = plt.subplots(1, 3, figsize=(8, 2.4))
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.11, top=0.88, wspace=0.3)  # fixed: see _four_views
     titles = {"alpha": "alpha (preference, eqs. 19-21)", "beta": "beta (cost scale, eq. 18)",
               "w": "w = alpha / beta (eq. 17)"}
     colors = ["#1a73e8", "#e37400", "#188038"]
