@@ -154,6 +154,11 @@ def search_alpha(
     return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved)
 
 
+#: Most numbers :meth:`_ExactError.many` holds at once (4 MB; as fast as one batch of the whole grid at
+#: 100 nodes, and the peak memory of a fit stays linear in T).
+MANY_FLOATS = 500_000
+
+
 class _ExactError:
     """The demonstrations' total reproduction SSE at alpha (eq. 19), each alpha solved once.
 
@@ -175,10 +180,15 @@ class _ExactError:
         keys = [np.asarray(a, dtype=float).tobytes() for a in alphas]
         new = [i for i, k in enumerate(keys) if k not in self._cache]
         new = [i for j, i in enumerate(new) if keys[i] not in {keys[n] for n in new[:j]}]
-        if new:
-            X, ok = self.solver.solve_many(alphas[new] / self.beta, self.nodes, self.values)
+        # in chunks of about MANY_FLOATS numbers (the systems, their right-hand sides and solutions)
+        size = self.solver.n_nodes * self.solver.n_dims * (self.values.shape[1] * self.values.shape[2]
+                                                           + 3 * self.demos.shape[0])
+        chunk = max(1, MANY_FLOATS // size)
+        for c in range(0, len(new), chunk):
+            part = new[c:c + chunk]
+            X, ok = self.solver.solve_many(alphas[part] / self.beta, self.nodes, self.values)
             sse = np.where(ok, np.sum((X - self.demos[None]) ** 2, axis=(1, 2, 3)), np.inf)
-            for i, e in zip(new, sse):
+            for i, e in zip(part, sse):
                 self._cache[keys[i]] = float(e)
         return np.array([self._cache[k] for k in keys])
 
