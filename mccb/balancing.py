@@ -178,8 +178,11 @@ class _ExactError:
         """The errors at each row of ``alphas``, the new ones solved in one batch
         (:meth:`mccb.solvers.EqualitySolver.solve_many`)."""
         keys = [np.asarray(a, dtype=float).tobytes() for a in alphas]
-        new = [i for i, k in enumerate(keys) if k not in self._cache]
-        new = [i for j, i in enumerate(new) if keys[i] not in {keys[n] for n in new[:j]}]
+        new, seen = [], set(self._cache)
+        for i, k in enumerate(keys):  # not solved yet, each once
+            if k not in seen:
+                seen.add(k)
+                new.append(i)
         # in chunks of about MANY_FLOATS numbers (the systems, their right-hand sides and solutions)
         size = self.solver.n_nodes * self.solver.n_dims * (self.values.shape[1] * self.values.shape[2]
                                                            + 3 * self.demos.shape[0])
