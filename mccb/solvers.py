@@ -252,6 +252,7 @@ class EqualitySolver:
             out[g], info = _pbtrs(factor, rhs[g], lower=1)
         return out.transpose(0, 2, 1).reshape(G, B, self.n_nodes, self.n_dims), ok
 
+
 class ConvexSolver:
     """cvxpy solver for reproductions with inequality constraints (the reference).
 

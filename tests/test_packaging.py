@@ -37,6 +37,7 @@ DISTRIBUTIONS = {
     "numpy": "numpy", "scipy": "scipy", "sklearn": "scikit-learn", "cvxpy": "cvxpy",
     "threadpoolctl": "threadpoolctl", "mujoco": "mujoco", "dm_control": "dm-control", "mink": "mink",
     "imageio": "imageio", "imageio_ffmpeg": "imageio-ffmpeg", "matplotlib": "matplotlib", "tqdm": "tqdm",
+    "mpl_toolkits": "matplotlib",  # mpl_toolkits.mplot3d ships in matplotlib's wheel
     "movement_primitives": "movement-primitives", "pytransform3d": "pytransform3d", "PIL": "pillow",
 }
 

@@ -6,7 +6,7 @@ import numpy as np
 from threadpoolctl import threadpool_info
 
 import mccb
-from mccb.gmr import GaussianMixtureRegression
+import mccb.gmr
 from mccb.threads import single_threaded
 
 
@@ -16,13 +16,13 @@ def _threads() -> list[int]:
 
 def test_fit_runs_single_threaded_and_restores_the_pools(synthetic_demos, monkeypatch):
     seen: list[list[int]] = []
-    original = GaussianMixtureRegression.fit
+    original = mccb.gmr.fit_mixtures
 
-    def recording_fit(self, t, Y):
+    def recording_em(*args, **kwargs):  # every GMM fit (a batch of a model's coordinates) goes through it
         seen.append(_threads())
-        return original(self, t, Y)
+        return original(*args, **kwargs)
 
-    monkeypatch.setattr(GaussianMixtureRegression, "fit", recording_fit)
+    monkeypatch.setattr(mccb.gmr, "fit_mixtures", recording_em)
     before = _threads()
     mccb.MCCB(n_components=5, alpha_resolution=4).fit(synthetic_demos)  # the ensemble: its members too
     assert seen and all(all(n == 1 for n in pools) for pools in seen)

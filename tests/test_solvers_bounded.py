@@ -133,7 +133,12 @@ def test_small_problem_agrees_with_clarabel(rail_dir, side):
     bounds = Bounds.from_user(lo, hi, step, 100, 3)
     ours = BoundedSolver(model.encoding_.costs, model.weights_)
     X = ours.solve(points, bounds)
-    Y = ConvexSolver(model.encoding_.costs, model.weights_).solve(points, bounds)
+    # At ConvexSolver's 1e-12 gap tolerances Clarabel is at its rounding floor here: it answers
+    # 'optimal_inaccurate' for some encodings that differ by 1e-13. A larger static regularisation of
+    # its KKT systems (1e-7 for 1e-8) lets it finish: its objective is then within 3e-12 of ours.
+    reference = ConvexSolver(model.encoding_.costs, model.weights_,
+                             solver_options={"static_regularization_constant": 1e-7})
+    Y = reference.solve(points, bounds)
     assert _objective(ours, X) <= _objective(ours, Y) * (1 + 1e-9)
     assert _objective(ours, X) == pytest.approx(_objective(ours, Y), rel=1e-7)
     assert np.max(np.abs(X - Y)) < 1e-5
