@@ -3,9 +3,12 @@
 Every coordinate of every model MCCB fits is a small GMM (K <= 8 components over
 d = 1 + n <= 4 columns, a few hundred to a few thousand samples). scikit-learn's
 :class:`~sklearn.mixture.GaussianMixture` fits one at a time and loops over the
-components in Python; at these sizes its overhead is most of the fit
-(about 0.7 ms an EM iteration at K = 8, 600 samples, against 0.1 ms of arithmetic). :func:`fit_mixtures` runs the same EM on a batch
-of B mixtures with the same K and d in one set of array operations:
+components in Python; at these sizes that overhead is most of the fit (RAIL picking,
+K = 8, 700 samples: about 0.8 ms an EM iteration per GMM, plus a 7.6 ms k-means start
+it discards when the start is given; the batch of a model's three GMMs here costs
+about 0.9 ms an iteration in all, 24 ms against 80 ms for the three fits).
+:func:`fit_mixtures` runs the same EM on a batch of B mixtures with the same K and d
+in one set of array operations:
 
 * E-step, for component k with precision :math:`P_k = U_k U_k^\\top`:
 
