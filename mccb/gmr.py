@@ -42,7 +42,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from mccb.exceptions import InvalidInputError, NotFittedError
-from mccb.mixture import MixtureFit, fit_mixtures
+from mccb.mixture import MixtureFit, fit_mixtures, m_step
 from mccb.validation import check_positive_int
 
 __all__ = ["GaussianMixtureRegression", "GMRPrediction", "fit_regressions"]
@@ -74,7 +74,7 @@ class GaussianMixtureRegression:
             ridge :math:`\\epsilon`.
         init: ``"time"`` (equal time bins, deterministic) or ``"kmeans"``
             (scikit-learn's default, seeded by ``random_state``).
-        random_state: Seed for scikit-learn.
+        random_state: Seed of the k-means start (``init="kmeans"``).
         max_iter: Most EM iterations.
         max_em_samples: If set, EM runs on at most this many samples, evenly
             thinned (every k-th; the standardisation still uses all). EM costs
@@ -149,12 +149,8 @@ class GaussianMixtureRegression:
         from sklearn.cluster import KMeans
 
         labels = KMeans(n_clusters=K, n_init=1, random_state=self.random_state).fit(Zs).labels_
-        resp = np.eye(K)[labels]
-        nk = resp.sum(axis=0) + 10 * np.finfo(float).eps
-        means = resp.T @ Zs / nk[:, None]
-        cov = np.stack([(resp[:, k] * (Zs - means[k]).T) @ (Zs - means[k]) / nk[k] for k in range(K)])
-        cov += np.eye(Zs.shape[1]) * self.reg_covar
-        return {"means_init": means, "precisions_init": np.linalg.inv(cov), "weights_init": nk / nk.sum()}
+        weights, means, cov = m_step(Zs[None], np.eye(K)[labels].T[None], self.reg_covar)
+        return {"means_init": means[0], "precisions_init": np.linalg.inv(cov[0]), "weights_init": weights[0]}
 
     def _set_fit(self, fit: MixtureFit, center: np.ndarray, scale: np.ndarray) -> None:
         """Map a fit on standardised samples back to the data's units."""

@@ -41,7 +41,7 @@ import numpy as np
 
 from mccb.exceptions import InvalidInputError
 
-__all__ = ["MixtureFit", "fit_mixtures"]
+__all__ = ["MixtureFit", "fit_mixtures", "m_step"]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 
@@ -95,7 +95,9 @@ def _e_step(X, mask, counts, means, U, log_w):
     return (norm * mask).sum(-1) / counts, resp
 
 
-def _m_step(X, resp, reg_covar):
+def m_step(X: np.ndarray, resp: np.ndarray, reg_covar: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weights (B, K), means (B, K, d) and covariances (B, K, d, d) from samples X (B, M, d) and
+    responsibilities (B, K, M) (zero on padding): the M-step of the module doc."""
     eps = 10 * np.finfo(float).eps
     nk = resp.sum(-1) + eps  # (B, K)
     means = (resp @ X) / nk[..., None]  # (B, K, d)
@@ -155,7 +157,7 @@ def fit_mixtures(samples: Sequence[np.ndarray], weights_init: np.ndarray, means_
     for it in range(1, max_iter + 1):
         a = active
         ll, resp = _e_step(X[a], mask[a], counts[a], mu[a], U[a], np.log(w[a]))
-        w_a, mu_a, cov_a = _m_step(X[a], resp, reg_covar)
+        w_a, mu_a, cov_a = m_step(X[a], resp, reg_covar)
         w[a], mu[a], cov[a], U[a] = w_a, mu_a, cov_a, _precision_factor(cov_a)
         change = ll - lower[a]
         lower[a] = ll

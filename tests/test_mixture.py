@@ -74,3 +74,16 @@ def test_inconsistent_shapes_are_rejected():
     Z = _problem(0, 80, 2)
     with pytest.raises(InvalidInputError, match="must agree"):
         fit_mixtures([Z], np.full((1, 3), 1 / 3), np.zeros((1, 2, 2)), np.zeros((1, 3, 2, 2)))
+
+
+def test_kmeans_start_equals_scikit_learns_default_fit():
+    """init="kmeans" is scikit-learn's default start (one seeded k-means fit, then an M-step);
+    on already standardised samples the GMR's parameters are those of GaussianMixture's fit."""
+    Z = _problem(4, 400, 3)
+    Z = (Z - Z.mean(0)) / Z.std(0)
+    gmr = GaussianMixtureRegression(5, init="kmeans", random_state=3).fit(Z[:, 0], Z[:, 1:])
+    ref = GaussianMixture(5, covariance_type="full", reg_covar=1e-6, max_iter=200, random_state=3).fit(Z)
+    assert gmr.n_iter_ == ref.n_iter_
+    np.testing.assert_allclose(gmr.priors_, ref.weights_, atol=1e-8)
+    np.testing.assert_allclose(gmr.means_, ref.means_, atol=1e-8)
+    np.testing.assert_allclose(gmr.covariances_, ref.covariances_, atol=1e-8)
