@@ -94,18 +94,19 @@ class EqualitySolver:
         return bw
 
     def _columns(self, ab: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Non-zeros of the columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``.
+        """Non-zeros of the columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``
+        (or of each of G matrices, ``ab`` (G, bw + 1, N)).
 
         Returns (rows, columns, values): ``H[rows[i], idx[columns[i]]] = values[i]``.
         """
-        N, bw = ab.shape[1], self.bandwidth
+        N, bw = ab.shape[-1], self.bandwidth
         offsets = np.arange(-bw, bw + 1)[:, None]  # row - column
         rows = idx[None, :] + offsets  # (2 bw + 1, k)
         ok = (rows >= 0) & (rows < N)
         # H[c + o, c] = ab[o, c] below the diagonal and ab[-o, c + o] above it.
         band_col = np.where(offsets >= 0, idx[None, :], rows)
         cols = np.broadcast_to(np.arange(len(idx)), rows.shape)
-        vals = ab[np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]
+        vals = ab[..., np.abs(offsets).repeat(len(idx), 1)[ok], band_col[ok]]  # (nnz,), or (G, nnz) for G bands
         return rows[ok], cols[ok], vals
 
     def _pattern(self, nodes: np.ndarray) -> tuple:
@@ -126,18 +127,33 @@ class EqualitySolver:
                 self._patterns.pop(next(iter(self._patterns)))
         return self._patterns[key]
 
+    def _systems(self, weights: np.ndarray, nodes: np.ndarray) -> tuple:
+        """The reduced systems of the module doc for weights (C,), or for each row of (G, C).
+
+        Returns the bands (bw + 1, N) (or (G, bw + 1, N)) with the fixed entries' rows and
+        columns replaced by ``d I``, ``d`` (the mean diagonal, 1 if it is zero), the constant
+        part of the right-hand side (zero at the fixed entries) and the columns
+        ``H_{:,C}`` read off the bands before they were modified (:meth:`_columns`).
+        """
+        C = self._bands.shape[0]
+        ab = (weights @ self._bands.reshape(C, -1)).reshape(*weights.shape[:-1], *self._bands.shape[1:])
+        fixed_idx, fixed, zero_flat = self._pattern(nodes)
+        columns = self._columns(ab, fixed_idx)
+        d = ab[..., 0, :].mean(axis=-1)
+        d = np.where(d == 0, 1.0, d)
+        ab.reshape(*weights.shape[:-1], -1)[..., zero_flat] = 0.0
+        ab[..., 0, fixed_idx] = d[..., None]
+        rhs0 = weights @ self._g
+        rhs0[..., fixed] = 0.0
+        return ab, d, rhs0, columns
+
     def _prepare(self, weights: np.ndarray, nodes: np.ndarray) -> tuple:
         """Factorise the reduced system for these weights and fixed nodes."""
         key = (weights.tobytes(), nodes.tobytes())
         if key in self._factors:
             self._factors.move_to_end(key)
             return self._factors[key]
-        ab = (weights @ self._bands.reshape(len(weights), -1)).reshape(self._bands.shape[1:])
-        fixed_idx, fixed, zero_flat = self._pattern(nodes)
-        columns = self._columns(ab, fixed_idx)  # H_{:,C}, read off the band before it is modified
-        d = float(np.mean(ab[0])) or 1.0
-        ab.reshape(-1)[zero_flat] = 0.0
-        ab[0, fixed_idx] = d
+        ab, d, rhs0, columns = self._systems(weights, nodes)
         factor, info = _pbtrf(ab, lower=1)  # LAPACK banded Cholesky
         if info != 0:
             raise InfeasibleProblemError(
@@ -145,9 +161,7 @@ class EqualitySolver:
                 f"fixed nodes {nodes.tolist()}: give a positive weight to a coordinate that "
                 "the constraints determine (the Cartesian one always is)"
             )
-        rhs0 = weights @ self._g
-        rhs0[fixed] = 0.0
-        entry = (factor, columns, rhs0, fixed_idx, d)
+        entry = (factor, columns, rhs0, self._pattern(nodes)[0], float(d))
         self._factors[key] = entry
         while len(self._factors) > self.cache_size:
             self._factors.popitem(last=False)
@@ -203,7 +217,6 @@ class EqualitySolver:
         X = x.T.reshape(-1, self.n_nodes, self.n_dims)
         return X[0] if single else X
 
-
     def solve_many(self, weights: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`solve` for many weight vectors at once (the alpha search's grid).
 
@@ -225,21 +238,12 @@ class EqualitySolver:
         W = np.atleast_2d(np.asarray(weights, dtype=float))
         nodes = np.asarray(nodes, dtype=np.intp)
         values = np.asarray(values, dtype=float)
-        G, B, (C, bw1, N) = W.shape[0], values.shape[0], self._bands.shape
+        G, B, N = W.shape[0], values.shape[0], self._bands.shape[2]
         V = values.reshape(B, len(nodes) * self.n_dims).T  # (k, B)
-        fixed_idx, fixed, zero_flat = self._pattern(nodes)
-        per_coordinate = [self._columns(band, fixed_idx) for band in self._bands]
-        rows, cols = per_coordinate[0][:2]  # the same positions for every coordinate: the band's
-        vals = W @ np.stack([c[2] for c in per_coordinate])  # (G, nnz)
-        ab = (W @ self._bands.reshape(C, -1)).reshape(G, bw1, N)
-        d = ab[:, 0].mean(axis=1)
-        d[d == 0] = 1.0
-        ab.reshape(G, -1)[:, zero_flat] = 0.0
-        ab[:, 0, fixed_idx] = d[:, None]
+        ab, d, rhs0, (rows, cols, vals) = self._systems(W, nodes)
+        fixed_idx = self._pattern(nodes)[0]
         coupling = np.zeros((G, N, len(fixed_idx)))
         coupling[:, rows, cols] = vals  # H_{:,C} (each entry once)
-        rhs0 = W @ self._g
-        rhs0[:, fixed] = 0.0
         rhs = rhs0[:, :, None] - coupling @ V  # (G, N, B)
         rhs[:, fixed_idx, :] = d[:, None, None] * V[None]
         out = np.full((G, N, B), np.nan)
