@@ -112,7 +112,8 @@ class EqualitySolver:
     def _pattern(self, nodes: np.ndarray) -> tuple:
         """Fixed entries of these nodes and the band entries that couple to them (cached)."""
         key = nodes.tobytes()
-        if key not in self._patterns:
+        entry = self._patterns.get(key)
+        if entry is None:
             n, N, bw = self.n_dims, self.n_nodes * self.n_dims, self.bandwidth
             fixed_idx = (nodes[:, None] * n + np.arange(n)[None, :]).reshape(-1)
             fixed = np.zeros(N, dtype=bool)
@@ -122,10 +123,10 @@ class EqualitySolver:
                                   axis=None)
             offs = np.concatenate([np.broadcast_to(i, (bw + 1, len(fixed_idx)))] * 2, axis=None)
             ok = (cols >= 0) & (cols + offs < N)  # ab[i, j] couples rows j + i and j
-            self._patterns[key] = (fixed_idx, fixed, np.unique(offs[ok] * N + cols[ok]))
-            while len(self._patterns) > 4 * self.cache_size:
+            entry = self._patterns[key] = (fixed_idx, fixed, np.unique(offs[ok] * N + cols[ok]))
+            while len(self._patterns) > 4 * self.cache_size:  # (with cache_size=0, this one goes too)
                 self._patterns.pop(next(iter(self._patterns)))
-        return self._patterns[key]
+        return entry
 
     def _systems(self, weights: np.ndarray, nodes: np.ndarray) -> tuple:
         """The reduced systems of the module doc for weights (C,), or for each row of (G, C).

@@ -29,3 +29,14 @@ def test_solve_many_flags_weights_without_a_unique_minimiser(picking_model, pick
     assert np.isfinite(X[0]).all() and np.isnan(X[1]).all()
     with pytest.raises(InfeasibleProblemError):  # as one solve does
         solver.solve(np.zeros(3), nodes, picking_demos[:, nodes])
+
+
+def test_a_solver_that_caches_nothing_solves_the_same(picking_model, picking_demos):
+    nodes = np.array([0, 31, 64, 99])
+    w = picking_model.weights_
+    cold = EqualitySolver(picking_model.encoding_.costs, cache_size=0)
+    X = cold.solve(w, nodes, picking_demos[:, nodes])
+    np.testing.assert_array_equal(X, EqualitySolver(picking_model.encoding_.costs).solve(w, nodes,
+                                                                                          picking_demos[:, nodes]))
+    Xs, ok = cold.solve_many(w[None], nodes, picking_demos[:, nodes])
+    assert ok.all() and np.allclose(Xs[0], X, rtol=0, atol=1e-10)
