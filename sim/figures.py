@@ -117,8 +117,8 @@ def _line(ax, P, i, j, **kw):
 
 
 def _lines(ax, paths, i, j, **kw):
-    """Many paths as one collection (one artist: a 40-scene run's figure draws in a third of
-    the time of one line per path)."""
+    """Many paths as one collection, one artist (a 40-scene run's paths figure, 6 demonstrations
+    and 40 reproductions, draws in 0.22 s against 0.29 s with one line per path)."""
     segs = [np.asarray(P, float).reshape(-1, 3) for P in paths]
     if not segs:
         return
