@@ -60,6 +60,21 @@ def lower_band(H: sp.spmatrix, bandwidth: int) -> np.ndarray:
     return ab
 
 
+def _for_products(M: sp.spmatrix) -> sp.spmatrix:
+    """M for matrix-vector products: in diagonal storage when it is banded, else CSR.
+
+    A product then reads only the stored diagonals, with no column indices: 25-30 % faster than
+    CSR for the RAIL skills' operators and Hessian at 1,000 and 10,000 nodes, where diagonal
+    storage holds 1.1-2.3 times their non-zeros. It is used only if that factor is at most 3
+    (a user's coordinate may have a wide operator).
+    """
+    C = M.tocoo()
+    n_diagonals = len(np.unique(C.col - C.row))
+    if n_diagonals * M.shape[1] <= 3 * max(C.nnz, 1):
+        return sp.dia_matrix(M)
+    return M.tocsr()
+
+
 class EqualitySolver:
     """Exact solver of the equality-constrained problem for any weights.
 
@@ -468,7 +483,7 @@ class BoundedSolver:
         self.n_dims = self.costs[0].n_dims
         self.feas_tol, self.gap_tol, self.max_iter = float(feas_tol), float(gap_tol), int(max_iter)
         self.cache_size = cache_size
-        T, n = self.n_nodes, self.n_dims
+        n = self.n_dims
         H = sum(w * c.H for w, c in zip(self.weights, self.costs)).tocsr()
         bw_h = int(np.max(np.abs(H.tocoo().row - H.tocoo().col))) if H.nnz else 0
         self.bandwidth = max(bw_h, 2 * n - 1)
@@ -476,25 +491,28 @@ class BoundedSolver:
         self._sigma = 1.0 / max(float(np.mean(H.diagonal())), 1e-300)
         self._H = H
         self._H_diag = H.diagonal()
-        self._band_f0 = 2.0 * self._sigma * lower_band(H, self.bandwidth)
+        # Band arrays are Fortran-ordered (kd + 1, N) end to end, as LAPACK stores them: f2py
+        # copies a C-ordered band to Fortran order on every call (about 20 us of a 200 us dpbtrf at
+        # 1,000 nodes), and pbtrf then factorises the Newton band in place (overwrite_ab).
+        self._band_f0 = np.asfortranarray(2.0 * self._sigma * lower_band(H, self.bandwidth))
         self._g = sum(w * c.g for w, c in zip(self.weights, self.costs))
+        # the scaled gradient 2 sigma (H x - g) is H2 x - g2: one sparse product and one subtraction
+        self._H2 = _for_products(2.0 * self._sigma * H)
+        self._g2 = 2.0 * self._sigma * self._g
         self._const = float(sum(w * (c.m @ c.m) for w, c in zip(self.weights, self.costs)))
-        # flat positions in band storage of the step blocks: diagonal blocks (p >= q) and the
-        # block below the diagonal (node t+1 against node t), for nodes t = 0 .. T-1
-        N = T * n
-        p, q = np.tril_indices(n)
-        self._diag_pq = (p, q)
-        self._diag_flat = ((p - q)[None, :] * N + np.arange(T)[:, None] * n + q[None, :])  # (T, n(n+1)/2)
-        P, Q = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-        self._off_pq = (P.ravel(), Q.ravel())
-        self._off_flat = ((n + P - Q).ravel()[None, :] * N + np.arange(T)[:, None] * n + Q.ravel()[None, :])
+        # length scale of the box constraints (they are scaled to O(1)): the span of the first
+        # coordinate's means, the same for every solve
+        span = np.ptp(self.costs[0].mean, axis=0) if self.costs[0].mean.shape[1] == n else np.ones(n)
+        self._L = max(float(np.max(span)), 1e-9)
+        # the residual operators of J (see _objective)
+        self._residuals = [(float(w), _for_products(c.M), c.m) for w, c in zip(self.weights, self.costs)]
         self._structures: OrderedDict = OrderedDict()
         self.n_compiled = 0
         self.last_report: SolveReport | None = None
 
     # ----------------------------------------------------------- structure
     def _structure(self, points: PointConstraints, bounds: Bounds) -> dict:
-        """Index sets of one constraint structure (cached)."""
+        """Index sets of one constraint structure (cached), and the start's factor once computed."""
         T, n = self.n_nodes, self.n_dims
         lo, hi = bounds.lower.reshape(-1), bounds.upper.reshape(-1)
         fixed = np.zeros(T * n, dtype=bool)
@@ -511,16 +529,26 @@ class BoundedSolver:
         cols = np.concatenate([np.broadcast_to(fixed_idx, (bw + 1, len(fixed_idx))), fixed_idx[None, :] - i], axis=None)
         offs = np.concatenate([np.broadcast_to(i, (bw + 1, len(fixed_idx))), np.broadcast_to(i, (bw + 1, len(fixed_idx)))], axis=None)
         ok = (cols >= 0) & (cols + offs < N)
-        zero_flat = np.unique(offs[ok] * N + cols[ok])
+        # their positions in the Fortran-ordered band's memory (ab[i, j] is ab.T.reshape(-1)[j (bw + 1) + i])
+        # and their values in the reduced system: 0, or 1 on the diagonal
+        elim_idx = np.unique(cols[ok] * (bw + 1) + offs[ok])
+        elim_val = np.isin(elim_idx, fixed_idx * (bw + 1)).astype(float)
+        up_idx, lo_idx = np.flatnonzero(np.isfinite(hi) & ~fixed), np.flatnonzero(np.isfinite(lo) & ~fixed)
         node_fixed = fixed.reshape(T, n).all(axis=1)
         steps = np.flatnonzero(~(node_fixed[:-1] & node_fixed[1:])) if bounds.max_step is not None else np.zeros(0, int)
         s = dict(
             fixed=fixed,
             fixed_idx=fixed_idx,
-            zero_flat=zero_flat,
-            up_idx=np.flatnonzero(np.isfinite(hi) & ~fixed),
-            lo_idx=np.flatnonzero(np.isfinite(lo) & ~fixed),
+            elim_idx=elim_idx,
+            elim_val=elim_val,
+            up_idx=up_idx,
+            lo_idx=lo_idx,
+            # the box constraints' entries (upper bounds, then lower ones) and their scales L and -L
+            box_idx=np.concatenate([up_idx, lo_idx]),
+            box_scale=np.concatenate([np.full(len(up_idx), self._L), np.full(len(lo_idx), -self._L)]),
+            box_distinct=not np.any(np.isin(lo_idx, up_idx)),  # no entry with both bounds
             steps=steps,
+            f0_factor=None,  # the factor of the start's system, which depends on the fixed entries only
         )
         self._structures[key] = s
         self.n_compiled += 1
@@ -530,9 +558,12 @@ class BoundedSolver:
 
     # ------------------------------------------------------------- algebra
     def _factor(self, ab: np.ndarray, st: dict) -> np.ndarray:
-        ab.reshape(-1)[st["zero_flat"]] = 0.0
-        ab[0, st["fixed_idx"]] = 1.0
-        factor, info = _pbtrf(ab, lower=1)
+        """Banded Cholesky factor of the Fortran-ordered band ``ab`` with the fixed entries
+        eliminated (their rows and columns replaced by the identity); ``ab`` is overwritten."""
+        if not ab.flags.f_contiguous:  # the flat view below would be a copy, and the zeros lost
+            raise ValueError("the band must be Fortran-ordered")
+        ab.T.reshape(-1)[st["elim_idx"]] = st["elim_val"]  # (ab.T is C-contiguous: the reshape is a view)
+        factor, info = _pbtrf(ab, lower=1, overwrite_ab=1)
         if info != 0:  # a Newton system that is not numerically positive definite
             raise SolverError(
                 f"the bounded problem's Newton system is numerically singular with weights "
@@ -541,33 +572,39 @@ class BoundedSolver:
             )
         return factor
 
-    def _solve(self, factor: np.ndarray, rhs: np.ndarray, st: dict) -> np.ndarray:
-        rhs = rhs.copy()
-        rhs[st["fixed"]] = 0.0
-        x, info = _pbtrs(factor, rhs, lower=1)
+    def _solve(self, factor: np.ndarray, rhs: np.ndarray, st: dict, overwrite: bool = False) -> np.ndarray:
+        """Solution of the factorised system for ``rhs`` (its fixed entries read as zero);
+        ``rhs`` is overwritten with it if ``overwrite``."""
+        if not overwrite:
+            rhs = rhs.copy()
+        rhs[st["fixed_idx"]] = 0.0
+        x, info = _pbtrs(factor, rhs, lower=1, overwrite_b=1)
         if info != 0:  # pragma: no cover - only on an invalid argument
             raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
         return x
 
-    def _add_steps(self, ab: np.ndarray, steps: np.ndarray, A: np.ndarray) -> None:
-        """Add the blocks [[A, -A], [-A, A]] of nodes (t, t+1) for each step t to the band."""
+    def _add_steps(self, ab: np.ndarray, A: np.ndarray) -> None:
+        """Add the blocks [[A_t, -A_t], [-A_t, A_t]] of nodes (t, t+1) for each step t to the band.
+
+        Args:
+            ab: (kd + 1, N) Fortran-ordered band, kd >= 2n - 1.
+            A: (n, n, T + 1) symmetric blocks, component-major: ``A[:, :, t + 1]`` that of step t,
+                zero where there is no step constraint, and ``A[:, :, 0] = A[:, :, T] = 0``.
+        """
         n, T = self.n_dims, self.n_nodes
-        if len(steps) == T - 1:  # every step: strided slices of the band rows
-            Ad = np.zeros((T, n, n))
-            Ad[:-1] += A
-            Ad[1:] += A
+        # cols[t, q, k] = ab[k, t n + q]: band column (t, q) from its diagonal down, rows (t, q..n-1)
+        # then (t + 1, 0..n-1); a view, as ab is Fortran-ordered. Each update runs along the T
+        # nodes: numpy is slow on arrays whose last axis has n = 3 entries (forming the blocks
+        # (T, n, n) took 100-120 us at 1,000 nodes, component-major 20-25 us; adding them with
+        # one sheared view of the band, or assembling a component-major band and transposing it
+        # into this one, was no faster than these 15 strided updates).
+        cols = ab.T.reshape(T, n, ab.shape[0])
+        diag = A[:, :, :-1] + A[:, :, 1:]  # node t's diagonal block: A_{t-1} + A_t
+        for q in range(n):
+            for p in range(q, n):
+                cols[:, q, p - q] += diag[p, q]
             for p in range(n):
-                for q in range(p + 1):
-                    ab[p - q, q::n] += Ad[:, p, q]
-                for q in range(n):
-                    ab[n + p - q, q::n][: T - 1] -= A[:, p, q]
-            return
-        flat = ab.reshape(-1)
-        p, q = self._diag_pq
-        flat[self._diag_flat[steps]] += A[:, p, q]
-        flat[self._diag_flat[steps + 1]] += A[:, p, q]
-        P, Q = self._off_pq
-        flat[self._off_flat[steps]] -= A[:, P, Q]
+                cols[:, q, n - q + p] -= A[p, q, 1:]  # the block below the diagonal (A_T = 0 past the end)
 
     # --------------------------------------------------------------- solve
     def solve(self, points: PointConstraints, bounds: Bounds) -> np.ndarray:
@@ -588,118 +625,166 @@ class BoundedSolver:
         x[(points.nodes[:, None] * n + np.arange(n)).reshape(-1)] = points.values.reshape(-1)
         eq = fixed & (lo == hi)
         x[eq] = lo[eq]
-        sig, H, g = self._sigma, self._H, self._g
+        sig, H2, g2 = self._sigma, self._H2, self._g2
 
         def grad_f0(x):
-            return 2.0 * sig * (H @ x - g)
+            return H2 @ x - g2
 
-        # start: the minimiser without inequalities (one Newton step, f0 is quadratic)
-        f0_factor = self._factor(self._band_f0.copy(), st)
-        x = x - self._solve(f0_factor, grad_f0(x), st)
+        # start: the minimiser without inequalities (one Newton step, f0 is quadratic); its
+        # factor depends on the fixed entries only
+        if st["f0_factor"] is None:
+            st["f0_factor"] = self._factor(self._band_f0.copy(order="F"), st)
+        x = x - self._solve(st["f0_factor"], grad_f0(x), st, overwrite=True)
         n_up, n_lo, n_st = len(up_idx), len(lo_idx), len(steps)
         m = n_up + n_lo + n_st
         if m == 0:
             self.last_report = SolveReport(0, self._objective(x), self._objective(x), 0.0, 0.0, 0.0)
             return x.reshape(T, n)
         # constraint scaling: lengths by L (box), squared steps by rho^2
-        span = np.ptp(self.costs[0].mean, axis=0) if self.costs[0].mean.shape[1] == n else np.ones(n)
-        L = max(float(np.max(span)), 1e-9)
+        L = self._L
         rho = bounds.max_step if bounds.max_step is not None else 1.0
+        # the box constraints come first (upper, then lower bounds), then the steps. An upper bound
+        # is (x_k - u_k) / L <= 0 and a lower one (x_k - l_k) / (-L) = (l_k - x_k) / L <= 0: one
+        # gather and one division for both, exactly the same numbers
+        nb = n_up + n_lo
+        box_idx, box_scale, box_distinct = st["box_idx"], st["box_scale"], st["box_distinct"]
+        box_bound = np.concatenate([hi[up_idx], lo[lo_idx]])
 
         all_steps = n_st == T - 1
-        eye = np.eye(n)[None]
         J0 = self._objective(x)  # the optimum without inequalities: a lower bound on J*
+        # work arrays of this solve; the step quantities are component-major, (n, steps): numpy
+        # is slow on arrays whose last axis has n = 3 entries
+        band = np.empty((self.bandwidth + 1, N), order="F")  # the Newton band, factorised in place
+        A = np.zeros((n, n, T + 1))  # A[:, :, t + 1]: step t's block of the Hessian (zero where no step)
+        Gp = np.zeros((n, T + 1))  # Gp[:, t + 1]: step t's gradient times its multiplier (zero where no step)
 
         def diff(x):
-            Xn = x.reshape(T, n)
-            return Xn[1:] - Xn[:-1] if all_steps else Xn[steps + 1] - Xn[steps]
+            """The steps x_{t+1} - x_t, (n, steps)."""
+            Xt = x.reshape(T, n).T
+            return Xt[:, 1:] - Xt[:, :-1] if all_steps else Xt[:, steps + 1] - Xt[:, steps]
 
         def constraints(x):
             f = np.empty(m)
-            f[:n_up] = (x[up_idx] - hi[up_idx]) / L
-            f[n_up : n_up + n_lo] = (lo[lo_idx] - x[lo_idx]) / L
-            d = diff(x)
-            f[n_up + n_lo :] = np.einsum("ti,ti->t", d, d) / rho**2 - 1.0
+            np.divide(x[box_idx] - box_bound, box_scale, out=f[:nb])
+            d = diff(x) if n_st else None
+            if n_st:
+                f[nb:] = np.einsum("it,it->t", d, d) / rho**2 - 1.0
             return f, d
 
         def jt(v, d):
             """J^T v (N,), J the constraint Jacobian."""
-            out = np.zeros(N)
-            out[up_idx] += v[:n_up] / L
-            out[lo_idx] -= v[n_up : n_up + n_lo] / L
+            out = np.empty(N)
             if n_st:
-                G = (2.0 / rho**2) * v[n_up + n_lo :, None] * d
-                o = out.reshape(T, n)
+                # step t adds -G_t to node t and G_t to node t+1, so node u gets Gp[:, u] - Gp[:, u + 1]
                 if all_steps:
-                    o[:-1] -= G
-                    o[1:] += G
-                else:  # distinct indices: no repeated updates
-                    o[steps] -= G
-                    o[steps + 1] += G
+                    np.multiply((2.0 / rho**2) * v[nb:], d, out=Gp[:, 1:T])
+                else:
+                    Gp[:, steps + 1] = (2.0 / rho**2) * v[nb:] * d
+                np.subtract(Gp[:, :-1], Gp[:, 1:], out=out.reshape(T, n).T)
+            else:
+                out.fill(0.0)
+            if box_distinct:
+                out[box_idx] += v[:nb] / box_scale
+            else:  # an entry with both bounds: two updates
+                out[up_idx] += v[:n_up] / L
+                out[lo_idx] -= v[n_up:nb] / L
             return out
 
         def jv(dx, d):
             """J dx (m,)."""
             out = np.empty(m)
-            out[:n_up] = dx[up_idx] / L
-            out[n_up : n_up + n_lo] = -dx[lo_idx] / L
-            out[n_up + n_lo :] = (2.0 / rho**2) * np.einsum("ti,ti->t", d, diff(dx))
+            np.divide(dx[box_idx], box_scale, out=out[:nb])
+            if n_st:
+                np.multiply(2.0 / rho**2, np.einsum("it,it->t", d, diff(dx)), out=out[nb:])
             return out
 
         def hessian(lam, w, d, rank_one=True):
-            """Band of grad^2 f0 + sum lam_i grad^2 f_i (+ J^T diag(w) J)."""
-            ab = self._band_f0.copy()
+            """Band of grad^2 f0 + sum lam_i grad^2 f_i (+ J^T diag(w) J), in ``band``."""
+            ab = band
+            np.copyto(ab, self._band_f0)
             if rank_one:
-                ab[0, up_idx] += w[:n_up] / L**2  # distinct indices
-                ab[0, lo_idx] += w[n_up : n_up + n_lo] / L**2
+                if box_distinct:
+                    ab[0, box_idx] += w[:nb] / L**2
+                else:
+                    ab[0, up_idx] += w[:n_up] / L**2
+                    ab[0, lo_idx] += w[n_up:nb] / L**2
             if n_st:
-                ls = lam[n_up + n_lo :]
-                A = (2.0 / rho**2) * ls[:, None, None] * eye
+                # step t's block: (2 / rho^2) lam_t I (+ (4 / rho^4) w_t d_t d_t^T)
+                blocks = A[:, :, 1:T] if all_steps else np.empty((n, n, n_st))
                 if rank_one:
-                    A = A + (4.0 / rho**4) * w[n_up + n_lo :, None, None] * d[:, :, None] * d[:, None, :]
-                self._add_steps(ab, steps, A)
+                    np.multiply(((4.0 / rho**4) * w[nb:] * d)[:, None, :], d[None, :, :], out=blocks)
+                else:
+                    blocks.fill(0.0)
+                blocks.reshape(n * n, -1)[:: n + 1] += (2.0 / rho**2) * lam[nb:]  # the diagonals (a view)
+                if not all_steps:
+                    A[:, :, steps + 1] = blocks
+                self._add_steps(ab, A)
             return ab
+
+        def viol(f):
+            """Largest violation at x (metres), from the scaled constraints."""
+            return max(float(np.max(f[:nb], initial=-np.inf)) * L,
+                       float(np.max(np.sqrt(np.maximum(f[nb:] + 1.0, 0.0)) - 1.0, initial=-np.inf)) * rho)
 
         f, d = constraints(x)
         # slacks and multipliers start small (the constraints are scaled to O(1)): fewest
         # iterations on the RAIL skills at 100 to 10,000 nodes among 1, 0.1, 1e-2, 1e-3, 1e-4
-        s = np.maximum(-f, 1e-2)
-        lam = np.full(m, 1e-2)
+        z = np.empty(2 * m)  # (s, lam) in one array: one step-to-the-boundary test and one update for both
+        s, lam = z[:m], z[m:]
+        np.maximum(-f, 1e-2, out=s)
+        lam.fill(1e-2)
         tau = 0.995  # fraction of the step to the boundary
         args = (st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds)
         for it in range(1, self.max_iter + 1):
-            r_d = grad_f0(x) + jt(lam, d)
-            r_d[fixed] = 0.0
+            grad = grad_f0(x)
             r_p = f + s
             mu = float(s @ lam) / m
-            viol = max(float(np.max(f[: n_up + n_lo], initial=-np.inf)) * L,
-                       float(np.max(np.sqrt(np.maximum(f[n_up + n_lo :] + 1.0, 0.0)) - 1.0, initial=-np.inf)) * rho)
-            if viol <= self.feas_tol and m * mu / sig <= 0.1 * self.gap_tol * J0 + self._floor(x):
+            # (the gap test first: the violation is needed only when it passes)
+            if m * mu / sig <= 0.1 * self.gap_tol * J0 + self._floor(x) and viol(f) <= self.feas_tol:
                 out = self._certify(x, lam, f, d, it - 1, *args, final=False)
                 if out is not None:
                     return out
-            factor = self._factor(hessian(lam, lam / s, d), st)
+            w = lam / s
+            factor = self._factor(hessian(lam, w, d), st)
+            neg_w_rp, neg_rp, neg_lam = -w * r_p, -r_p, -lam
 
-            def direction(r_c):
-                dx = self._solve(factor, -r_d + jt((r_c - lam * r_p) / s, d), st)
-                ds = -r_p - jv(dx, d)
-                dl = (-r_c - lam * ds) / s
-                return dx, ds, dl
+            def direction(delta):
+                """(dx, (ds, dl)) for the complementarity target r_c = s lam + delta (delta None: 0).
 
-            def max_step(v, dv):
-                neg = dv < 0
-                return min(1.0, float(np.min(-v[neg] / dv[neg]))) if np.any(neg) else 1.0
+                With r_d = grad f0 + J^T lam, the right-hand side -r_d + J^T (r_c - lam r_p) / s is
+                -grad f0 + J^T (delta / s - w r_p): one product with J^T instead of two, and
+                dl = (-r_c - lam ds) / s = -lam - w ds - delta / s.
+                """
+                e = None if delta is None else delta / s
+                dx = self._solve(factor, jt(neg_w_rp if e is None else e + neg_w_rp, d) - grad, st, overwrite=True)
+                dz = np.empty(2 * m)
+                ds, dl = dz[:m], dz[m:]
+                np.subtract(neg_rp, jv(dx, d), out=ds)
+                np.subtract(neg_lam, w * ds, out=dl)
+                if e is not None:
+                    dl -= e
+                return dx, dz
 
-            dx, ds, dl = direction(s * lam)  # predictor (affine scaling)
-            a = min(max_step(s, ds), max_step(lam, dl))
-            mu_aff = float((s + a * ds) @ (lam + a * dl)) / m
+            def max_step(dz):
+                """Largest a <= 1 with z + a dz >= 0 (z = (s, lam) > 0): 1 / max(1, max_i -dz_i / z_i).
+
+                One division and one reduction for s and lam together; fmin skips NaN ratios, as
+                the mask dz < 0 did.
+                """
+                return 1.0 / max(1.0, -float(np.fmin.reduce(dz / z)))
+
+            dx, dz = direction(None)  # predictor (affine scaling)
+            a = max_step(dz)
+            z_aff = z + a * dz
+            mu_aff = float(z_aff[:m] @ z_aff[m:]) / m
             sigma_c = (mu_aff / mu) ** 3 if mu > 0 else 0.0
-            dx, ds, dl = direction(s * lam + ds * dl - sigma_c * mu)  # corrector
-            a = min(1.0, tau * min(max_step(s, ds), max_step(lam, dl)))
-            x, s, lam = x + a * dx, s + a * ds, lam + a * dl
+            dx, dz = direction(dz[:m] * dz[m:] - sigma_c * mu)  # corrector
+            a = min(1.0, tau * max_step(dz))
+            x = x + a * dx
+            z += a * dz
             f, d = constraints(x)
-            s = np.maximum(s, 1e-300)
-            if not np.all(np.isfinite(x)) or np.max(lam) > 1e14:
+            np.maximum(s, 1e-300, out=s)
+            if not np.isfinite(x).all() or np.max(lam) > 1e14:
                 break
         return self._certify(x, lam, f, d, it, *args, final=True)
 
@@ -715,8 +800,16 @@ class BoundedSolver:
         return 4.0 * float(self._H_diag @ (np.finfo(float).eps * x) ** 2)
 
     def _objective(self, x: np.ndarray) -> float:
-        """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
-        return float(sum(w * c.value(x.reshape(self.n_nodes, self.n_dims)) for w, c in zip(self.weights, self.costs)))
+        """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel).
+
+        The same sum as ``CoordinateCost.value``, with M_c as :func:`_for_products` stores it
+        (90 us against 145 us at 1,000 nodes).
+        """
+        total = 0.0
+        for w, M, m in self._residuals:
+            r = M @ x - m
+            total += w * float(r @ r)
+        return total
 
     def _certify(self, x, lam, f, d, it, st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds,
                  final):
@@ -724,7 +817,7 @@ class BoundedSolver:
         T, n = self.n_nodes, self.n_dims
         violation_up = (x[up_idx] - bounds.upper.reshape(-1)[up_idx]) if n_up else np.zeros(0)
         violation_lo = (bounds.lower.reshape(-1)[lo_idx] - x[lo_idx]) if n_lo else np.zeros(0)
-        step_len = np.sqrt(np.einsum("ti,ti->t", d, d)) if len(steps) else np.zeros(0)
+        step_len = np.sqrt(np.einsum("it,it->t", d, d)) if len(steps) else np.zeros(0)  # d: (n, steps)
         violation_st = step_len - rho if len(steps) else np.zeros(0)
         viol = np.concatenate([violation_up, violation_lo, violation_st])
         worst = int(np.argmax(viol))
