@@ -47,6 +47,10 @@ class TraceRecorder:
         self.force_props: np.ndarray | None = None
         self.force_table: np.ndarray | None = None
         self._f = np.zeros(6)
+        self._is_robot = np.zeros(m.ngeom, bool)
+        self._is_robot[sorted(robot)] = True
+        self._is_prop = np.zeros(m.ngeom, bool)
+        self._is_prop[sorted(self._props)] = True
 
     def on_tick(self, k: int, t: float, rollout) -> None:
         if self.force_props is None or len(self.force_props) != len(rollout.times):
@@ -54,21 +58,19 @@ class TraceRecorder:
             self.force_table = np.zeros(len(rollout.times))
         m, d = self.scene.model, self.scene.data
         fp = ft = 0.0
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if c.exclude != 0 or c.dist > 0:
-                continue
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 in self._robot:
-                other = g2
-            elif g2 in self._robot:
-                other = g1
-            else:
-                continue
-            if other == self._table or other in self._props:
-                mujoco.mj_contactForce(m, d, i, self._f)
+        if d.ncon:
+            # robot-table and robot-prop contacts that touch (not excluded, dist <= 0),
+            # sorted by arrays; the force is computed only for those
+            c = d.contact
+            g1, g2 = c.geom1, c.geom2
+            first = self._is_robot[g1]
+            other = np.where(first, g2, g1)
+            counted = (first | self._is_robot[g2]) & (c.exclude == 0) & ~(c.dist > 0)
+            table = counted & (other == self._table)
+            for i in np.flatnonzero(table | (counted & self._is_prop[other])):
+                mujoco.mj_contactForce(m, d, int(i), self._f)
                 f = abs(float(self._f[0]))
-                if other == self._table:
+                if table[i]:
                     ft = max(ft, f)
                 else:
                     fp = max(fp, f)

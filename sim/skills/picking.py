@@ -72,6 +72,7 @@ class PickingLayout(SkillLayout):
     contact_phases: ClassVar[tuple[float, ...]] = (31 / 99, 64 / 99)
     demo_duration: ClassVar[float] = 8.5
     fixed_via_nodes: ClassVar[tuple[int, ...] | None] = (31, 64)
+    reposable: ClassVar[bool] = True  # connect: the same welds for every layout
 
     start: Vec3 = (0.45, -0.20, 0.35)
     magnets: tuple[Vec3, Vec3] = ((0.70, -0.05, 0.16), (0.60, 0.08, 0.08))
@@ -212,6 +213,7 @@ class PickingMonitor(TaskMonitor):
         self.rest = [scene.data.xpos[b].copy() for b in self.magnet_bodies]
         self.rest_top_z = [float(r[2]) + MAGNET_THICKNESS / 2 for r in self.rest]
         self._restore = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g])) for g in self.magnet_geoms]
+        self._masks: dict[tuple[bool, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     def _toucher(self, other: int) -> bool:
         if other in self.hand_geoms:
@@ -221,6 +223,34 @@ class PickingMonitor(TaskMonitor):
     def step(self, t: float) -> None:
         m, d = self.scene.model, self.scene.data
         tcp_z = float(d.site_xpos[self.scene.index.tcp_site][2])
+        if self._may_capture(d):
+            self._captures(d, t, tcp_z)
+        for i in range(2):
+            if self.held[i]:
+                self.max_z_after[i] = max(self.max_z_after[i], tcp_z)
+
+    def _may_capture(self, d) -> bool:
+        """Is there a contact within capture range between a free magnet and a toucher (the
+        hand, or a held magnet)? Most ticks have none, and then :meth:`_captures` would
+        change nothing: this array test skips its loop over the contacts."""
+        if d.ncon == 0 or all(self.held):
+            return False
+        key = tuple(self.held)
+        masks = self._masks.get(key)
+        if masks is None:  # (free magnets, touchers) as geom lookups, per held state
+            n = self.scene.model.ngeom
+            free, touchers = np.zeros(n, bool), np.zeros(n, bool)
+            touchers[list(self.hand_geoms)] = True
+            for h, g in zip(self.held, self.magnet_geoms):
+                (touchers if h else free)[g] = True
+            masks = self._masks[key] = (free, touchers)
+        free, touchers = masks
+        c = d.contact
+        g1, g2 = c.geom1, c.geom2
+        pair = (free[g1] & touchers[g2]) | (free[g2] & touchers[g1])
+        return bool(np.any(pair & (c.dist <= CAPTURE_RANGE)))
+
+    def _captures(self, d, t: float, tcp_z: float) -> None:
         for k in range(d.ncon):
             c = d.contact[k]
             for i, g in enumerate(self.magnet_geoms):
@@ -229,9 +259,6 @@ class PickingMonitor(TaskMonitor):
                 if c.geom1 == g and self._toucher(c.geom2) or c.geom2 == g and self._toucher(c.geom1):
                     if c.dist <= CAPTURE_RANGE:
                         self._capture(i, t, tcp_z)
-        for i in range(2):
-            if self.held[i]:
-                self.max_z_after[i] = max(self.max_z_after[i], tcp_z)
 
     def _capture(self, i: int, t: float, tcp_z: float) -> None:
         m, d = self.scene.model, self.scene.data
