@@ -35,6 +35,7 @@ from sim.limits import DEFAULT_LIMITS, Limits
 from sim.report import build_report
 from sim.robots import RobotAdapter
 from sim.scene import Scene
+from sim.scene_cache import SceneCache
 from sim.skills import SkillLayout, check_via_nodes, layout_class
 from sim.tracker import Rollout, Tracker, TrackerConfig
 from sim.trajectory import TimedTrajectory, validate_trajectory
@@ -62,7 +63,7 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
           limits: Limits | None = None,
           caption: dict[str, Any] | None = None, trace: bool = False,
           on_tick: Callable[[int, float, Rollout], None] | None = None,
-          tracker: Tracker | None = None) -> TrackResult:
+          tracker: Tracker | None = None, scenes: "SceneCache | None" = None) -> TrackResult:
     """Track the tool path ``X`` with the Panda in a skill's scene and validate it.
 
     Args:
@@ -96,6 +97,9 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
         on_tick: also called as ``on_tick(k, t, rollout)`` after every control tick (e.g. progress).
         tracker: a tracker to reuse (its IK model is kept, :meth:`Tracker.reset`), e.g. one per
             worker process (:mod:`sim.worker`); the default builds a new one.
+        scenes: a :class:`~sim.scene_cache.SceneCache` to take the scene from (a compiled
+            scene of the same skill re-posed for ``layout``, e.g. one cache per worker
+            process); the default builds the scene. The rollout is the same either way.
 
     Raises:
         InvalidInputError (a ``ValueError``): bad trajectory, via nodes, skill, camera,
@@ -125,7 +129,8 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
     if robot is not None and robot_xml is not None:
         raise InvalidInputError("give robot or robot_xml, not both")
     timed_skill = TimedTrajectory(X, duration)
-    scene = Scene(layout, robot=robot if robot is not None else robot_xml)
+    robot = robot if robot is not None else robot_xml
+    scene = scenes.scene(layout, robot) if scenes is not None else Scene(layout, robot=robot)
     renderer = None
     camera = camera if camera is not None else layout.default_camera
     if video is not None:

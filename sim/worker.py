@@ -10,8 +10,9 @@ or the worker count.
 Per process, the :class:`~sim.tracker.Tracker` -- the robot's kinematic IK model
 (robot + table, parsed and compiled from the robot MJCF) with its mink tasks and
 limits -- is built once per robot file and :meth:`~sim.tracker.Tracker.reset` onto
-each scene. The physics scene itself is compiled per task, since the props are
-part of the layout's MJCF.
+each scene, and the physics scene is built once per skill and robot and re-posed
+for each task's layout (:class:`~sim.scene_cache.SceneCache`: the same model as a
+scene built for the layout, at a fifth of the cost).
 
 A filmed scene renders into a temporary file in the worker and returns the MP4's
 bytes, which the caller writes (so a Ray worker on another machine can film too).
@@ -32,10 +33,13 @@ import numpy as np
 
 from mccb.parallel import Executor
 
-__all__ = ["SceneTask", "SceneOutcome", "track_scene", "run_scenes", "process_tracker", "make_sim_executor"]
+__all__ = ["SceneTask", "SceneOutcome", "track_scene", "run_scenes", "process_tracker", "process_scenes",
+           "make_sim_executor"]
 
 #: Per-process trackers, by robot (``repr`` of sim.track's ``robot``; ``None``: the embedded Panda).
 _TRACKERS: dict[str | None, Any] = {}
+#: This process's compiled scenes (a :class:`sim.scene_cache.SceneCache`, made at the first task).
+_SCENES: Any = None
 
 
 @dataclass(frozen=True)
@@ -103,14 +107,25 @@ def process_tracker(robot: Any = None):
     return tracker
 
 
+def process_scenes():
+    """This process's :class:`~sim.scene_cache.SceneCache` (made at the first call, then reused)."""
+    global _SCENES
+    if _SCENES is None:
+        from sim.scene_cache import SceneCache
+
+        _SCENES = SceneCache()
+    return _SCENES
+
+
 def track_scene(task: SceneTask) -> SceneOutcome:
-    """Track one scene with this process's tracker; see the module doc."""
+    """Track one scene with this process's tracker and scenes; see the module doc."""
     from sim.api import track
 
     t0 = time.perf_counter()
     tracker = process_tracker(task.robot)
     kwargs = dict(layout=task.layout, via_nodes=list(task.via_nodes), duration=task.duration, camera=task.camera,
-                  robot=task.robot, limits=task.limits, caption=task.caption, trace=task.trace, tracker=tracker)
+                  robot=task.robot, limits=task.limits, caption=task.caption, trace=task.trace, tracker=tracker,
+                  scenes=process_scenes())
     if task.video is None:
         result = track(task.X, **kwargs)
         return SceneOutcome(result.report, None, time.perf_counter() - t0, result.trace, _figures(task, result))

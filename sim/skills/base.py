@@ -133,6 +133,11 @@ class SkillLayout(abc.ABC):
     #: Via nodes (of :data:`N_NODES`) used for demonstrations that do not name theirs,
     #: or ``None`` when :meth:`infer_via_nodes` finds them in the mean path.
     fixed_via_nodes: ClassVar[tuple[int, ...] | None] = None
+    #: A worker may re-pose a compiled scene of this skill for a new layout instead of
+    #: building it (:mod:`sim.scene_cache`): set it only when :meth:`connect` adds the same
+    #: elements, with the same values, for every layout (what the re-posing cannot see).
+    #: Props that differ in more than numbers are built anew either way.
+    reposable: ClassVar[bool] = False
 
     start: Vec3
 

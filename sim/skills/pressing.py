@@ -61,6 +61,7 @@ class PressingLayout(SkillLayout):
     #: The first press at node 45 of 100; near the RAIL recordings' 7.7 s.
     contact_phases: ClassVar[tuple[float, ...]] = (45 / 99,)
     demo_duration: ClassVar[float] = 7.7
+    reposable: ClassVar[bool] = True  # no connect: its props are all there is
 
     start: Vec3 = (0.0, -0.25, 0.30)
     pegs: tuple[Vec3, Vec3] = ((-0.03, -0.06, 0.0), (0.025, -0.03, -0.01))

@@ -68,6 +68,7 @@ class PushingLayout(SkillLayout):
     #: Down behind the lid at node 64 of 100; near the RAIL recordings' 5.4 s.
     contact_phases: ClassVar[tuple[float, ...]] = (64 / 99,)
     demo_duration: ClassVar[float] = 5.4
+    reposable: ClassVar[bool] = True  # no connect: its props are all there is
 
     start: Vec3 = (0.05, -0.40, 0.20)
     push_end: Vec3 = (0.0, -0.095, -0.04)
