@@ -35,6 +35,10 @@ ACHIEVED = "#1a73e8"
 FAILED = "#d93025"
 DEMO = "#9aa0a6"
 COORDS = ("cartesian", "tangent", "laplacian")
+#: Title height in axes coordinates, given so matplotlib does not place each title by
+#: measuring the tick labels under it (no figure here has ticks above its axes, so the
+#: title sits where it would anyway); that measuring was a fifth of a figure's drawing.
+TITLE_Y = 1.0
 _PROJ = ((0, 1, "x (m)", "y (m)", "top (x-y)"), (0, 2, "x (m)", "z (m)", "front (x-z)"),
          (1, 2, "y (m)", "z (m)", "side (y-z)"))
 
@@ -95,14 +99,14 @@ def _four_views(fig, draw) -> None:
     ax3.set_xlabel("x")
     ax3.set_ylabel("y")
     ax3.set_zlabel("z")
-    ax3.set_title("3-D", fontsize=9)
+    ax3.set_title("3-D", fontsize=9)  # (a 3-D axis places its title its own way)
     ax3.tick_params(labelsize=6)
     for k, (i, j, xl, yl, title) in enumerate(_PROJ):
         ax = fig.add_subplot(1, 4, k + 2)
         draw(ax, i, j)
         ax.set_xlabel(xl, fontsize=8)
         ax.set_ylabel(yl, fontsize=8)
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=9, y=TITLE_Y)
         ax.set_aspect("equal", adjustable="datalim")
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
@@ -229,7 +233,7 @@ def timeseries_figure(path: str | Path, trace: dict[str, np.ndarray], report: di
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7, loc="upper left", frameon=False)
-    ax1.set_title("dotted: closest approach to each via point; grey: holding the goal", fontsize=8)
+    ax1.set_title("dotted: closest approach to each via point; grey: holding the goal", fontsize=8, y=TITLE_Y)
     return _save(fig, path)
 
 
@@ -284,7 +288,7 @@ def weights_figure(path: str | Path, weights: dict[str, Sequence[float]]) -> Pat
         ax.bar(names, vals, color=colors[:len(vals)])
         for x, v in enumerate(vals):
             ax.text(x, v, f"{v:.3g}", ha="center", va="bottom", fontsize=7)
-        ax.set_title(titles[key], fontsize=8)
+        ax.set_title(titles[key], fontsize=8, y=TITLE_Y)
         ax.tick_params(labelsize=7)
         ax.margins(y=0.2)
     return _save(fig, path)

@@ -43,7 +43,8 @@ from mccb.output import atomic_path, write_text
 
 from sim.verdict_view import checks_of, failed_checks, format_check, format_value, robot_name, verdict_line
 
-__all__ = ["write_run_report", "write_benchmark_report", "run_page", "scene_files", "scene_figures", "save_scene", "page_files",
+__all__ = ["write_run_report", "write_benchmark_report", "run_page", "run_figures", "draw_run_figure", "scene_files",
+           "scene_figures", "save_scene", "page_files",
            "REPORT_NAME", "CELLS_DIR", "DEMOS_NAME"]
 
 REPORT_NAME = "report.html"
@@ -228,33 +229,65 @@ def scene_figures(trace: dict[str, Any], scene_report: dict[str, Any]) -> dict[s
             "time_png": figures.png_bytes(figures.timeseries_figure, trace, scene_report)}
 
 
-def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, Any]],
-             drawn_figures: dict[int, dict[str, bytes]] | None = None) -> list[str]:
+def _run_figure_jobs(report: dict[str, Any], demos: np.ndarray | None) -> list[tuple[str, str, tuple, dict]]:
+    """(file name, :mod:`sim.figures` function, args, kwargs) of the run-wide figures this run has."""
+    scenes = report["scenes"]
+    jobs: list[tuple[str, str, tuple, dict]] = []
+    repros = [np.asarray(s["reproduction"], float) for s in scenes if s.get("reproduction") is not None]
+    if repros or demos is not None:
+        jobs.append(("fig_paths.png", "paths_figure", (demos, repros, [bool(s["report"].get("success")) for s in scenes]),
+                     {"via": [_via_targets(s["report"]) for s in scenes], "goals": [X[-1] for X in repros]}))
+    if any(s["report"].get("via_points") for s in scenes):
+        jobs.append(("fig_via.png", "via_figure", (scenes,), {}))
+    if report.get("weights"):
+        jobs.append(("fig_weights.png", "weights_figure", (report["weights"],), {}))
+    return jobs
+
+
+def draw_run_figure(job: tuple[str, str, tuple, dict]) -> bytes:
+    """One job of :func:`run_figures` drawn, as PNG bytes (a module-level function: a pool task)."""
     from sim import figures
+
+    _name, function, args, kwargs = job
+    return figures.png_bytes(getattr(figures, function), *args, **kwargs)
+
+
+def run_figures(report: dict[str, Any], demos: np.ndarray | None, executor: Any = None) -> dict[str, bytes]:
+    """The run-wide figures (paths, via points, weights) as PNG bytes by file name.
+
+    Drawn on ``executor`` (an :class:`mccb.parallel.Executor`, one task each; None: here), so
+    that a run's pool draws them side by side instead of this process one after the other;
+    the bytes are the same either way. :func:`write_run_report` writes them (``drawn_run``).
+    """
+    jobs = _run_figure_jobs(report, demos)
+    pngs = [draw_run_figure(j) for j in jobs] if executor is None else executor.map(draw_run_figure, jobs)
+    return {job[0]: png for job, png in zip(jobs, pngs)}
+
+
+def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, Any]],
+             drawn_figures: dict[int, dict[str, bytes]] | None = None,
+             drawn_run: dict[str, bytes] | None = None) -> list[str]:
     from sim.traces import load_trace
 
     folder = out.path
     body: list[str] = []
     demos = np.load(folder / DEMOS_NAME) if (folder / DEMOS_NAME).exists() else None
-    repros = [np.asarray(s["reproduction"], float) for s in scenes if s.get("reproduction") is not None]
-    if repros or demos is not None:
-        with out.file("fig_paths.png") as tmp:
-            figures.paths_figure(tmp, demos, repros, [bool(s["report"].get("success")) for s in scenes],
-                                 via=[_via_targets(s["report"]) for s in scenes], goals=[X[-1] for X in repros])
+    jobs = {job[0]: job for job in _run_figure_jobs(report, demos)}
+    for name, job in jobs.items():
+        png = (drawn_run or {}).get(name)
+        with out.file(name) as tmp:
+            tmp.write_bytes(png if png is not None else draw_run_figure(job))
+    if "fig_paths.png" in jobs:
         body += ["<h2>Demonstrations and reproductions</h2>",
                  "<p class=\"meta\">Skill frame (m). Grey: the demonstrations learned from; blue: reproductions "
                  "in the new scenes that passed; red: those that failed.</p>",
                  "<img src=\"fig_paths.png\" alt=\"demonstrations and reproductions\">"]
-    if any(s["report"].get("via_points") for s in scenes):
-        with out.file("fig_via.png") as tmp:
-            figures.via_figure(tmp, scenes)
+    if "fig_via.png" in jobs:
         body += ["<h2>Via points</h2>", "<p class=\"meta\">Closest approach of the tool to each via point in its "
                  "time window, per scene (red: missed), against the hit tolerance.</p>",
                  "<img src=\"fig_via.png\" alt=\"via-point distances\">"]
     w = report.get("weights")
     if w:
-        with out.file("fig_weights.png") as tmp:
-            figures.weights_figure(tmp, w)
         rows = "".join(f"<tr><th>{k}</th>" + "".join(f"<td class=\"num\">{v:.4g}</td>" for v in w[k]) + "</tr>"
                        for k in ("alpha", "beta", "w") if k in w)
         search = w.get("component_search")
@@ -292,11 +325,13 @@ def _figures(out: _Folder, report: dict[str, Any], scenes: Sequence[dict[str, An
 
 
 def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | None = None,
-             drawn_figures: dict[int, dict[str, bytes]] | None = None) -> str:
+             drawn_figures: dict[int, dict[str, bytes]] | None = None,
+             drawn_run: dict[str, bytes] | None = None) -> str:
     """The HTML of a run's page (see module doc); writes the figures into ``folder``.
 
     ``drawn_figures``: per-scene figures already drawn (scene -> :func:`scene_figures`),
-    e.g. by the workers; the others are drawn here from the saved traces.
+    e.g. by the workers; the others are drawn here from the saved traces. ``drawn_run``: the
+    run-wide figures already drawn (:func:`run_figures`); those missing are drawn here.
     """
     out = _folder(folder)
     folder = out.path
@@ -333,12 +368,13 @@ def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | No
             body.append(f"<figure><video controls preload=\"metadata\" src=\"{scene_files(k)['video']}\"></video>"
                         f"<figcaption>scene {k}: {status}</figcaption></figure>")
         body.append("</div>")
-    body += _figures(out, report, scenes, drawn_figures)
+    body += _figures(out, report, scenes, drawn_figures, drawn_run)
     return _page(title, body)
 
 
 def write_run_report(folder: "str | Path | Any", report: dict[str, Any] | None = None,
-                     title: str | None = None, drawn_figures: dict[int, dict[str, bytes]] | None = None) -> Path:
+                     title: str | None = None, drawn_figures: dict[int, dict[str, bytes]] | None = None,
+                     drawn_run: dict[str, bytes] | None = None) -> Path:
     """Write ``folder/report.html`` for the run in ``folder`` (its ``report.json`` when ``report`` is None).
 
     ``folder`` is a path or a :class:`mccb.output.RunFolder` (the page and figures then go
@@ -347,7 +383,7 @@ def write_run_report(folder: "str | Path | Any", report: dict[str, Any] | None =
     out = _folder(folder)
     if report is None:
         report = json.loads((out.path / "report.json").read_text())
-    return out.write_text(REPORT_NAME, run_page(out, report, title, drawn_figures))
+    return out.write_text(REPORT_NAME, run_page(out, report, title, drawn_figures, drawn_run))
 
 
 # -- the benchmark page ---------------------------------------------------------------------

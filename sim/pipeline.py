@@ -167,10 +167,11 @@ def run_skill(skill: str, *, demos: str | Path | None = None, n_scenes: int = 10
     # this run's files removed again if it fails or is interrupted; the report is written last.
     with RunFolder(Path(out) if out is not None else Path("runs") / skill, force, planned=planned,
                    command="mccb run", inputs=[] if demos is None else [demos]) as folder:
-        report, drawn = _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say,
+        report, drawn, drawn_run = _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, start_range, say,
                                 bar, t_start, robot=robot, limits=limits, workers=workers, executor=executor,
                                 address=address)
-        html = write_run_report(folder, report, drawn_figures=drawn)  # after report.json: reads the scenes' files
+        # after report.json: reads the scenes' files
+        html = write_run_report(folder, report, drawn_figures=drawn, drawn_run=drawn_run)
     return RunResult(report=report, out=folder.out, html=html)
 
 
@@ -180,7 +181,7 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
     say(f"{skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB (via nodes {data.via_nodes})")
     from mccb.parallel import single_threaded
     from sim.figures import preload
-    from sim.html_report import MAX_SCENE_FIGURES, save_demonstrations, save_scene
+    from sim.html_report import MAX_SCENE_FIGURES, run_figures, save_demonstrations, save_scene
     from sim.worker import SceneTask, make_sim_executor, run_scenes
 
     preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
@@ -254,7 +255,9 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
                           "total": round(time.perf_counter() - t_start, 3)},
         }
         folder.write_text("report.json", json.dumps(report, indent=1) + "\n")
-        return report, {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}
+        # report.html's run-wide figures, drawn side by side on the pool (the same bytes as drawn here)
+        drawn_run = run_figures(report, np.asarray(data.D, float), pool)
+        return report, {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}, drawn_run
 
 
 def summary_table(report: dict[str, Any]) -> str:
