@@ -56,7 +56,10 @@ def test_held_out_error_is_that_of_a_model_fitted_without_the_demonstration(synt
         other = mccb.MCCB(weights="cartesian", random_state=0).fit(np.delete(D, j, axis=0))
         X = other.with_weights(alpha / other.beta_).reproduce(D[j, 0], D[j, -1])
         assert errors[j] == pytest.approx(np.sum((X - D[j]) ** 2), rel=1e-9)
-        assert errors[j] > problem.training_errors(alpha)[j]  # seen demonstrations are easier
+    # seen demonstrations are easier on average (not fold by fold: with five Gaussians here, folds
+    # 0 and 3 are reproduced better by the model that did not see them; the mean is 1.16x to 2.3x
+    # higher held out for 4 to 8 Gaussians and three alphas)
+    assert np.mean(errors) > np.mean(problem.training_errors(alpha))
 
 
 def test_cv_log_w_minimises_its_held_out_objective_over_the_grid(synthetic_demos):
