@@ -5,6 +5,9 @@ Prints:
 1. A 40-scene ``mccb run picking --video none``: the serial code of an older commit
    (default ``665c3ca``, extracted with ``git archive``) against this code's pool at
    1 and 2 workers, and the ratio old / new; whether the reports agree (minus timings).
+   Each round runs the old code and the 2-worker pool side by side, in turn first, and the
+   ratio of each round is printed with their median (the machine's speed drifts between
+   rounds more than within one).
 2. A 200-scene ``mccb benchmark sim`` sweep (picking and pressing, five methods, 20
    scenes each) on the local pool and on a local Ray instance of the same CPUs, with
    Ray's start-up time, its overhead per task (no-op tasks, and the sweep's difference
@@ -131,7 +134,11 @@ def main() -> None:
         cpus: dict[str, list[float]] = {k: [] for k in variants}
         print(f"\n1. mccb run picking --scenes {args.scenes} --video none (wall s, learn included, imports not)")
         for r in range(args.repeats):
-            for name, (path, extra) in variants.items():  # interleaved, so drift in load hits all alike
+            # interleaved, so drift in load hits all alike; the old code and the 2-worker pool run
+            # next to each other, in turn first (ABBA), as their ratio is the target
+            order = (["old serial", "pool, 2 workers"] if r % 2 == 0 else ["pool, 2 workers", "old serial"])
+            for name in order + ["pool, 1 worker"]:
+                path, extra = variants[name]
                 out = tmp / name.replace(" ", "_").replace(",", "")
                 res = run_child(RUN.format(path=path, scenes=args.scenes, out=str(out), extra=extra))
                 walls[name].append(res["wall"])
@@ -144,6 +151,10 @@ def main() -> None:
             print(f"   {name:<16} median {med[name]:7.1f} s   speed-up vs old serial {ref / med[name]:.2f}x   "
                   f"CPU {cpu[name]:6.1f} s ({cpu['old serial'] / cpu[name]:.2f}x less work), "
                   f"{cpu[name] / med[name]:.2f} cores busy")
+        per_round = [a / b for a, b in zip(walls["old serial"], walls["pool, 2 workers"])]
+        print(f"   per round, old serial / pool of 2 workers (measured side by side): "
+              f"{', '.join(f'{x:.2f}x' for x in per_round)}; median {statistics.median(per_round):.2f}x "
+              "(target >= 1.8x)")
         print("   (with sched_autogroup on, a busy machine gives this session a fixed CPU share, however many "
               "processes it runs: compare 'cores busy')" if _autogroup() else "")
         reps = {k: report_of(tmp / k.replace(" ", "_").replace(",", "")) for k in variants}
