@@ -54,6 +54,8 @@ from sim.trajectory import TimedTrajectory
 
 #: Tool pointing down: TCP frame rotation in the base frame (x forward, z down).
 TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+#: ``TOOL_DOWN`` as mink's rotation, converted once (not at every control tick's target).
+_TOOL_DOWN_SO3 = mink.SO3.from_matrix(TOOL_DOWN)
 
 _WARNINGS = {int(v): k for k, v in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING"}
 
@@ -274,7 +276,7 @@ class Tracker:
 
     # -- kinematics ---------------------------------------------------------------------
     def _set_target(self, p: np.ndarray) -> None:
-        self.frame_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(TOOL_DOWN), p))
+        self.frame_task.set_target(mink.SE3.from_rotation_and_translation(_TOOL_DOWN_SO3, p))
 
     def _ik_step(self, dt: float) -> np.ndarray:
         v = mink.solve_ik(self.configuration, self.tasks, dt, self.config.solver,
