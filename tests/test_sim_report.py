@@ -71,3 +71,66 @@ def test_an_unstable_simulation_is_reported():
     rollout = Tracker(scene, TrackerConfig(control_dt=0.01)).rollout(TimedTrajectory(X, 1.0))
     assert rollout.unstable
     assert rollout.warnings, "MuJoCo's warnings should be collected"
+
+
+def test_contact_watches_and_trace_agree_with_a_plain_loop_over_the_contacts():
+    """The rollout's contact summaries and the trace's forces (sorted by table lookups) against
+    a per-contact loop with set membership, run on the same ticks (pressing: the hand pushes
+    the pegs)."""
+    import mujoco
+
+    from sim.skills import PressingLayout
+    from sim.traces import TraceRecorder
+
+    layout = PressingLayout()
+    scene = Scene(layout)
+    idx, m, d = scene.index, scene.model, scene.data
+    hand = {int(g) for g in idx.hand_geoms}
+    robot = {int(g) for g in idx.arm_geoms} | hand
+    table = m.geom("table").id
+    props = {g for g in range(m.ngeom) if g not in robot and g not in (table, m.geom("floor").id)
+             and (m.geom_contype[g] or m.geom_conaffinity[g])}
+    plain = {"ticks": 0, "max": 0.0, "first": None, "props": [], "table": []}
+    force = np.zeros(6)
+
+    def loop(k, t, rollout):
+        touched, fp, ft = False, 0.0, 0.0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.exclude != 0 or c.dist > 0:
+                continue
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in robot or g2 in robot:
+                mujoco.mj_contactForce(m, d, i, force)
+                f = abs(float(force[0]))
+                other = g2 if g1 in robot else g1
+                if other == table:
+                    ft = max(ft, f)
+                elif other in props:
+                    fp = max(fp, f)
+            if (g1 in hand and g2 in props) or (g2 in hand and g1 in props):
+                touched = True
+                plain["max"] = max(plain["max"], abs(float(force[0])))
+        plain["ticks"] += touched
+        if touched and plain["first"] is None:
+            plain["first"] = round(t, 4)
+        plain["props"].append(fp)
+        plain["table"].append(ft)
+
+    recorder = TraceRecorder(scene)
+
+    def both(k, t, rollout):
+        recorder.on_tick(k, t, rollout)
+        loop(k, t, rollout)
+
+    X, _ = layout.scripted_path(60)
+    tracker = Tracker(scene)
+    rollout = tracker.rollout(TimedTrajectory(layout.frame.to_base(X), 3.0), monitor=layout.monitor(scene),
+                              on_tick=both)
+    watch = rollout.contacts["hand_props"]
+    assert plain["ticks"] > 0 and max(plain["props"]) > 0  # the check has contacts to compare
+    assert watch["in_contact_s"] == round(plain["ticks"] * tracker.config.control_dt, 4)
+    assert watch["max_normal_force_n"] == round(plain["max"], 3)
+    assert watch["first_contact_time_s"] == plain["first"]
+    np.testing.assert_array_equal(recorder.force_props, plain["props"])
+    np.testing.assert_array_equal(recorder.force_table, plain["table"])
