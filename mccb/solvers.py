@@ -64,9 +64,9 @@ def _for_products(M: sp.spmatrix) -> sp.spmatrix:
     """M for matrix-vector products: in diagonal storage when it is banded, else CSR.
 
     A product then reads only the stored diagonals, with no column indices: 25-30 % faster than
-    CSR for the RAIL skills' operators and Hessian at 1,000 and 10,000 nodes, where diagonal
-    storage holds 1.1-2.3 times their non-zeros. It is used only if that factor is at most 3
-    (a user's coordinate may have a wide operator).
+    CSR for the RAIL skills' Hessians at 1,000 and 10,000 nodes, where diagonal storage holds
+    1.1-2.3 times their non-zeros. It is used only if that factor is at most 3 (a user's
+    coordinate may have a wide operator).
     """
     C = M.tocoo()
     n_diagonals = len(np.unique(C.col - C.row))
@@ -489,7 +489,6 @@ class BoundedSolver:
         self.bandwidth = max(bw_h, 2 * n - 1)
         # scale the objective so that its Hessian has a unit mean diagonal (conditioning only)
         self._sigma = 1.0 / max(float(np.mean(H.diagonal())), 1e-300)
-        self._H = H
         self._H_diag = H.diagonal()
         # Band arrays are Fortran-ordered (kd + 1, N) end to end, as LAPACK stores them: f2py
         # copies a C-ordered band to Fortran order on every call (about 20 us of a 200 us dpbtrf at
@@ -504,8 +503,6 @@ class BoundedSolver:
         # coordinate's means, the same for every solve
         span = np.ptp(self.costs[0].mean, axis=0) if self.costs[0].mean.shape[1] == n else np.ones(n)
         self._L = max(float(np.max(span)), 1e-9)
-        # the residual operators of J (see _objective)
-        self._residuals = [(float(w), _for_products(c.M), c.m) for w, c in zip(self.weights, self.costs)]
         self._structures: OrderedDict = OrderedDict()
         self.n_compiled = 0
         self.last_report: SolveReport | None = None
@@ -800,16 +797,8 @@ class BoundedSolver:
         return 4.0 * float(self._H_diag @ (np.finfo(float).eps * x) ** 2)
 
     def _objective(self, x: np.ndarray) -> float:
-        """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel).
-
-        The same sum as ``CoordinateCost.value``, with M_c as :func:`_for_products` stores it
-        (90 us against 145 us at 1,000 nodes).
-        """
-        total = 0.0
-        for w, M, m in self._residuals:
-            r = M @ x - m
-            total += w * float(r @ r)
-        return total
+        """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
+        return float(sum(w * c.value(x.reshape(self.n_nodes, self.n_dims)) for w, c in zip(self.weights, self.costs)))
 
     def _certify(self, x, lam, f, d, it, st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds,
                  final):
