@@ -38,8 +38,8 @@ from sim.scene import Scene
 
 __all__ = ["SceneCache"]
 
-#: MJCF element kinds whose numeric attributes may be moved, and how MjSpec finds them.
-_KINDS = {"body": "body", "geom": "geom", "site": "site", "joint": "joint"}
+#: MJCF element kinds whose numeric attributes may be moved (``MjSpec.body(name)``, ``.geom(name)``, ...).
+_KINDS = frozenset({"body", "geom", "site", "joint"})
 #: MjModel arrays the copy leaves alone (names and strings: the same for the same elements).
 _SKIP = frozenset({"names", "paths", "text_data", "plugin_attr", "names_map"})
 
@@ -94,7 +94,7 @@ def _sections(root: mjcf.RootElement) -> list[mjcf.Element]:
 
 
 def _spec_element(spec: mujoco.MjSpec, el: mjcf.Element):
-    found = getattr(spec, _KINDS[el.tag])(el.full_identifier)
+    found = getattr(spec, el.tag)(el.full_identifier) if el.tag in _KINDS else None
     if found is None:
         raise _Mismatch(f"{el.tag} {el.full_identifier!r} is not in the compiled scene")
     return found

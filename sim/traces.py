@@ -41,16 +41,16 @@ class TraceRecorder:
         robot = {int(g) for g in idx.arm_geoms} | {int(g) for g in idx.hand_geoms}
         self._table = m.geom("table").id
         world = {self._table, m.geom("floor").id}
-        self._robot = robot
-        self._props = {g for g in range(m.ngeom) if g not in robot and g not in world
-                       and (m.geom_contype[g] or m.geom_conaffinity[g])}
+        props = [g for g in range(m.ngeom) if g not in robot and g not in world
+                 and (m.geom_contype[g] or m.geom_conaffinity[g])]
         self.force_props: np.ndarray | None = None
         self.force_table: np.ndarray | None = None
         self._f = np.zeros(6)
+        # geom lookups: is geom g the robot's, a prop's?
         self._is_robot = np.zeros(m.ngeom, bool)
         self._is_robot[sorted(robot)] = True
         self._is_prop = np.zeros(m.ngeom, bool)
-        self._is_prop[sorted(self._props)] = True
+        self._is_prop[props] = True
 
     def on_tick(self, k: int, t: float, rollout) -> None:
         if self.force_props is None or len(self.force_props) != len(rollout.times):

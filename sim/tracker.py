@@ -152,8 +152,8 @@ class _ContactWatches:
 
     ``pairs[g1, g2]`` has bit w set when geoms g1 and g2 are a pair of watch w, so a
     tick's contacts are sorted into watches by one table lookup, and the contact force
-    is computed only for the contacts some watch counts (the same numbers as a loop over
-    the contacts per watch, at a fifth of its time with 10-20 contacts a tick).
+    is computed only for the contacts some watch counts: the same numbers as a loop over
+    the contacts per watch, in 11.7 us a tick against 21.6 us (a pressing rollout).
     """
 
     def __init__(self, n_geoms: int, watches: list[_ContactWatch]):

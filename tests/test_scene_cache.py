@@ -59,7 +59,7 @@ def test_a_rollout_in_a_reposed_scene_is_the_rollout_in_a_new_scene():
     assert cache.n_reposed == 2
 
 
-def test_props_that_differ_in_more_than_numbers_are_built_anew():
+def test_a_changed_size_is_reposed_exactly():
     cache = SceneCache()
     base = PickingLayout()
     cache.scene(base)
