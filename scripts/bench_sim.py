@@ -10,6 +10,9 @@ is installed; ``--robots`` to choose):
 2. Rendering at 640x480 from the ``front`` camera with the path overlays, frames per
    second of :meth:`sim.render.VideoRenderer.capture` without encoding (target >= 30), and
    with MP4 encoding for reference.
+3. The tracker's IK plan of that rollout with :class:`sim.ik.IKStep` against the same plan
+   made with ``mink.solve_ik`` (its reference), interleaved rounds, time per IK step and
+   their ratio, and whether the two plans agree bit for bit.
 
 Usage::
 
@@ -34,6 +37,8 @@ from sim.render import VideoRenderer  # noqa: E402
 from sim.robot import load_robot  # noqa: E402
 from sim.scene import Scene  # noqa: E402
 from sim.skills import PickingLayout  # noqa: E402
+from sim.tracker import Tracker  # noqa: E402
+from sim.trajectory import TimedTrajectory  # noqa: E402
 
 
 def main() -> None:
@@ -93,7 +98,34 @@ def bench(robot: str, args: argparse.Namespace) -> tuple[float, float]:
                 video.capture()
             fps_enc = args.frames / (time.perf_counter() - t0)
     print(f"render + H.264 encode: {fps_enc:.1f} frames/s")
+    bench_ik(scene, layout, X, args)
     return sim_s / wall, fps
+
+
+def bench_ik(scene: Scene, layout: PickingLayout, X: np.ndarray, args: argparse.Namespace) -> None:
+    """The plan's IK steps, lean (sim.ik) against mink.solve_ik, in interleaved rounds."""
+    import mink
+
+    trajectory = TimedTrajectory(layout.frame.to_base(X), args.duration)
+    lean = Tracker(scene)
+    plain = Tracker(scene)
+    plain._step = lambda dt: mink.solve_ik(plain.configuration, plain.tasks, dt, plain.config.solver,
+                                           damping=plain.config.damping, limits=plain.limits)
+    times: dict[str, list[float]] = {"sim.ik.IKStep": [], "mink.solve_ik": []}
+    plans = {}
+    for r in range(args.repeat):
+        for name, tracker in ((("sim.ik.IKStep", lean), ("mink.solve_ik", plain))[::1 if r % 2 == 0 else -1]):
+            t0 = time.perf_counter()
+            plans[name] = tracker.plan(trajectory)
+            times[name].append(time.perf_counter() - t0)
+    steps = len(plans["mink.solve_ik"].times)  # plus the start pose's iterations, the same for both
+    same = all(np.array_equal(getattr(plans["sim.ik.IKStep"], k), getattr(plans["mink.solve_ik"], k))
+               for k in ("q", "qd", "tcp"))
+    per_round = [b / a for a, b in zip(times["sim.ik.IKStep"], times["mink.solve_ik"])]
+    print(f"IK plan ({steps} control ticks): sim.ik.IKStep {1e6 * np.median(times['sim.ik.IKStep']) / steps:.0f} us "
+          f"a tick, mink.solve_ik {1e6 * np.median(times['mink.solve_ik']) / steps:.0f} us; "
+          f"{np.median(per_round):.2f}x faster (rounds {', '.join(f'{x:.2f}' for x in per_round)}); "
+          f"plans equal bit for bit: {same}")
 
 
 if __name__ == "__main__":

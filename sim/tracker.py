@@ -49,6 +49,7 @@ import mink
 import mujoco
 import numpy as np
 
+from sim.ik import ConstantVelocityLimit, IKStep
 from sim.scene import Scene
 from sim.trajectory import TimedTrajectory
 
@@ -188,28 +189,6 @@ class _ContactWatches:
                     watch.first_time = t
 
 
-class _ConstantVelocityLimit(mink.VelocityLimit):
-    """mink's :class:`~mink.VelocityLimit`, its constraint built once per ``dt``.
-
-    :math:`-v_{max}\\,dt \\le \\Delta q \\le v_{max}\\,dt` does not depend on the
-    configuration, so the same ``(G, h)`` serves every IK step (mink rebuilds it each
-    step); the QP, and so every IK step, is unchanged.
-    """
-
-    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float]):
-        super().__init__(model, velocities)
-        self._by_dt: dict[float, mink.Constraint] = {}
-
-    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
-        constraint = self._by_dt.get(dt)
-        if constraint is None:
-            constraint = self._by_dt[dt] = super().compute_qp_inequalities(configuration, dt)
-            for a in (constraint.G, constraint.h):
-                if a is not None:
-                    a.setflags(write=False)  # shared by every step: nothing may change it
-        return constraint
-
-
 class Tracker:
     """Tracks TCP trajectories in ``scene`` (see module doc).
 
@@ -243,7 +222,7 @@ class Tracker:
         table = m.geom("table").id
         self.limits = [
             mink.ConfigurationLimit(m),
-            _ConstantVelocityLimit(m, velocities),
+            ConstantVelocityLimit(m, velocities),
             mink.CollisionAvoidanceLimit(
                 m, geom_pairs=[([int(g) for g in idx.hand_geoms], [table])],
                 minimum_distance_from_collisions=self.config.table_clearance,
@@ -251,6 +230,8 @@ class Tracker:
             ),
         ]
         self.tasks = [self.frame_task, self.posture_task]
+        # mink.solve_ik's step, bit for bit, without its per-call glue (sim.ik)
+        self._step = IKStep(self.configuration, self.tasks, self.limits, self.config.damping, self.config.solver)
         self._home_q = self.ik_scene.data.qpos.copy()
         self._home_q[self._ik_qadr] = spec.home
 
@@ -279,8 +260,7 @@ class Tracker:
         self.frame_task.set_target(mink.SE3.from_rotation_and_translation(_TOOL_DOWN_SO3, p))
 
     def _ik_step(self, dt: float) -> np.ndarray:
-        v = mink.solve_ik(self.configuration, self.tasks, dt, self.config.solver,
-                          damping=self.config.damping, limits=self.limits)
+        v = self._step(dt)
         self.configuration.integrate_inplace(v, dt)
         return v
 
