@@ -101,11 +101,12 @@ def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> Bench
                         float(np.mean([r["tracking_rmse_m"] for r in reports])), worst, count)
 
 
-def _save_cell_scene(cell: Path, k: int, seed: int, X, bounded: bool, report: dict, trace=None) -> None:
+def _save_cell_scene(cell: Path, k: int, seed: int, X, bounded: bool, report: dict, trace=None,
+                     trace_npz: bytes | None = None) -> None:
     from sim.html_report import save_scene
 
     save_scene(cell, {"scene": k, "seed": [seed, k], "table_bound_used": bounded,
-                      "reproduction": np.asarray(X).tolist(), "report": report}, trace)
+                      "reproduction": np.asarray(X).tolist(), "report": report}, trace, trace_npz)
 
 
 def validate(skills: Sequence[str], methods: Sequence[str], n_scenes: int, source: str,
@@ -214,7 +215,7 @@ def _write_cells(out: Path, pool, pairs, fitted, reports, seed: int, n: int) -> 
         if outcome.video_bytes is not None:
             with atomic_path(cell / task.video) as tmp:
                 tmp.write_bytes(outcome.video_bytes)
-        _save_cell_scene(cell, k, seed, task.X, bounded, outcome.report, outcome.trace)
+        _save_cell_scene(cell, k, seed, task.X, bounded, outcome.report, outcome.trace, outcome.trace_npz)
 
 
 def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:

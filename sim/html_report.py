@@ -137,12 +137,20 @@ def save_demonstrations(folder: "str | Path | Any", D: np.ndarray) -> None:
         np.save(tmp, np.asarray(D, float))
 
 
-def save_scene(folder: "str | Path | Any", scene: dict[str, Any], trace: dict[str, np.ndarray] | None = None) -> None:
-    """Write one scene's JSON (``{"scene", "seed", ..., "report"}``) and its trace into ``folder``."""
+def save_scene(folder: "str | Path | Any", scene: dict[str, Any], trace: dict[str, np.ndarray] | None = None,
+               trace_npz: bytes | None = None) -> None:
+    """Write one scene's JSON (``{"scene", "seed", ..., "report"}``) and its trace into ``folder``.
+
+    ``trace_npz``: the trace already encoded (:func:`sim.traces.encode_trace`, e.g. by the
+    worker that tracked the scene), written as it is instead of compressing ``trace`` here.
+    """
     folder = _folder(folder)
     names = scene_files(int(scene["scene"]))
     folder.write_text(names["json"], json.dumps(scene, indent=1) + "\n")
-    if trace is not None:
+    if trace_npz is not None:
+        with folder.file(names["trace"]) as tmp:
+            tmp.write_bytes(trace_npz)
+    elif trace is not None:
         with folder.file(names["trace"]) as tmp:
             np.savez_compressed(tmp, **trace)
 

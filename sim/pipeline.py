@@ -209,22 +209,28 @@ def _run_in(folder, skill, data, n_scenes, seed, video, camera, prop_range, star
                            figures=k < MAX_SCENE_FIGURES)  # the report shows these unless others fail
                  for k, ((X, _), layout, name) in enumerate(zip(reproductions, layouts, names))]
         pbar = bar(n_scenes) if bar is not None else None
+        scenes = [{"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(), "report": None}
+                  for k, (X, bounded) in enumerate(reproductions)]
+        videos: list[str] = []
+
+        def done(k: int, outcome) -> None:
+            # scene_XX.json and scene_XX_trace.npz (for report.html) written as each scene comes back,
+            # while the pool tracks the others; the worker has compressed the trace
+            scenes[k]["report"] = outcome.report
+            save_scene(folder, scenes[k], outcome.trace, trace_npz=outcome.trace_npz)
+            if names[k] is not None and outcome.video_bytes is not None:
+                with folder.file(names[k]) as tmp:
+                    tmp.write_bytes(outcome.video_bytes)
+                videos.append(names[k])
+            if pbar is not None:
+                pbar.update(1)
+
         try:
-            outcomes = run_scenes(pool, tasks, on_done=None if pbar is None else (lambda _k, _o: pbar.update(1)))
+            outcomes = run_scenes(pool, tasks, on_done=done)
         finally:  # also on an error or Ctrl-C, so the error line starts on a clean line
             if pbar is not None:
                 pbar.close()
-        videos = []
-        for name, outcome in zip(names, outcomes):
-            if name is not None and outcome.video_bytes is not None:
-                with folder.file(name) as tmp:
-                    tmp.write_bytes(outcome.video_bytes)
-                videos.append(name)
         t_reproduce, t_sim = t_reproduced - t_learned, time.perf_counter() - t_reproduced
-        scenes = [{"scene": k, "seed": [seed, k], "table_bound_used": bounded, "reproduction": X.tolist(),
-                   "report": outcome.report} for k, ((X, bounded), outcome) in enumerate(zip(reproductions, outcomes))]
-        for scene, outcome in zip(scenes, outcomes):
-            save_scene(folder, scene, outcome.trace)  # scene_XX.json, scene_XX_trace.npz for report.html
         vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
         report = {
             "schema": RUN_SCHEMA,

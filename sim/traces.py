@@ -29,7 +29,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-__all__ = ["TraceRecorder", "load_trace"]
+__all__ = ["TraceRecorder", "load_trace", "encode_trace"]
 
 
 class TraceRecorder:
@@ -101,6 +101,19 @@ class TraceRecorder:
         np.savez_compressed(tmp, **self.arrays(rollout, layout))
         tmp.replace(path)
         return path
+
+
+def encode_trace(trace: dict[str, np.ndarray]) -> bytes:
+    """``trace`` as the bytes of its compressed ``.npz`` file (what :func:`load_trace` reads).
+
+    A worker encodes the traces of the scenes it tracked, so the compression runs on the
+    pool beside the other rollouts instead of in the calling process after them.
+    """
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **trace)
+    return buf.getvalue()
 
 
 def load_trace(path: str | Path) -> dict[str, np.ndarray]:

@@ -75,6 +75,8 @@ class SceneOutcome:
     seconds: float
     trace: dict[str, Any] | None = None
     figures: dict[str, bytes] | None = None
+    #: ``trace`` as its ``.npz`` file's bytes (:func:`sim.traces.encode_trace`), encoded here.
+    trace_npz: bytes | None = None
 
 
 def make_sim_executor(name: str = "local", workers: int | None = None, address: str | None = None) -> Executor:
@@ -120,6 +122,7 @@ def process_scenes():
 def track_scene(task: SceneTask) -> SceneOutcome:
     """Track one scene with this process's tracker and scenes; see the module doc."""
     from sim.api import track
+    from sim.traces import encode_trace
 
     t0 = time.perf_counter()
     tracker = process_tracker(task.robot)
@@ -128,14 +131,17 @@ def track_scene(task: SceneTask) -> SceneOutcome:
                   scenes=process_scenes())
     if task.video is None:
         result = track(task.X, **kwargs)
-        return SceneOutcome(result.report, None, time.perf_counter() - t0, result.trace, _figures(task, result))
-    with tempfile.TemporaryDirectory(prefix="mccb-video-") as tmp:
-        path = Path(tmp) / task.video
-        result = track(task.X, video=path, **kwargs)
-        data = path.read_bytes() if path.is_file() else None
-    report = dict(result.report)
-    report["video"] = task.video_path if task.video_path is not None else task.video
-    return SceneOutcome(report, data, time.perf_counter() - t0, result.trace, _figures(task, result))
+        report, data = result.report, None
+    else:
+        with tempfile.TemporaryDirectory(prefix="mccb-video-") as tmp:
+            path = Path(tmp) / task.video
+            result = track(task.X, video=path, **kwargs)
+            data = path.read_bytes() if path.is_file() else None
+        report = dict(result.report)
+        report["video"] = task.video_path if task.video_path is not None else task.video
+    seconds = time.perf_counter() - t0  # the tracking (and filming), not the files made from it below
+    npz = None if result.trace is None else encode_trace(result.trace)
+    return SceneOutcome(report, data, seconds, result.trace, _figures(task, result), npz)
 
 
 def _figures(task: SceneTask, result: Any) -> dict[str, bytes] | None:

@@ -134,3 +134,24 @@ def test_contact_watches_and_trace_agree_with_a_plain_loop_over_the_contacts():
     assert watch["first_contact_time_s"] == plain["first"]
     np.testing.assert_array_equal(recorder.force_props, plain["props"])
     np.testing.assert_array_equal(recorder.force_table, plain["table"])
+
+
+def test_a_trace_encoded_in_the_worker_is_the_file_save_scene_writes(tmp_path):
+    from sim.html_report import save_scene, scene_files
+    from sim.traces import encode_trace, load_trace
+
+    layout = PickingLayout()
+    X, via = layout.scripted_path(60)
+    result = sim.track(X, layout=layout, via_nodes=via, duration=3.0, trace=True)
+    scene = {"scene": 0, "seed": [0, 0], "table_bound_used": False, "reproduction": X.tolist(), "report": result.report}
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    save_scene(tmp_path / "a", scene, result.trace)  # compressed here
+    save_scene(tmp_path / "b", scene, None, trace_npz=encode_trace(result.trace))  # compressed by the worker
+    names = scene_files(0)
+    a, b = load_trace(tmp_path / "a" / names["trace"]), load_trace(tmp_path / "b" / names["trace"])
+    assert sorted(a) == sorted(b) == sorted(result.trace)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+        np.testing.assert_array_equal(b[k], result.trace[k])
+    assert (tmp_path / "a" / names["json"]).read_text() == (tmp_path / "b" / names["json"]).read_text()
