@@ -189,6 +189,14 @@ class _ContactWatches:
                     watch.first_time = t
 
 
+def _index(ids: np.ndarray) -> "slice | np.ndarray":
+    """``ids`` as a slice when they are consecutive (a view, cheaper to index with), else as they are."""
+    ids = np.asarray(ids, int)
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
+
+
 class Tracker:
     """Tracks TCP trajectories in ``scene`` (see module doc).
 
@@ -342,20 +350,27 @@ class Tracker:
             monitor.step(0.0)
         if on_tick is not None:
             on_tick(0, 0.0, rollout)
-        u_prev = plan.q[0]
+        # the servo targets of every physics step, interpolated between ticks: U[k - 1, s] is
+        # u(k-1) + (u(k) - u(k-1)) (s + 1) / n_sub, u(k) = q_ref(k) + (kv / kp) qd_ref(k), u(0) = q_ref(0)
         fractions = (np.arange(1, self.n_sub + 1) / self.n_sub)[:, None]  # s / n_sub, s = 1 .. n_sub
+        u_next = plan.q[1:] + ff * plan.qd[1:]
+        u_prev = np.concatenate([plan.q[:1], u_next[:-1]])
+        U = u_prev[:, None, :] + (u_next - u_prev)[:, None, :] * fractions[None]
+        # views into the data, fetched once (MuJoCo never moves them); slices where the ids are a range
+        ctrl, qpos, qvel, site_xpos = d.ctrl, d.qpos, d.qvel, d.site_xpos
+        ctrl_at, qpos_at, dof_at = _index(idx.actuator_ids), _index(idx.qpos_adr), _index(idx.dof_adr)
+        bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        tcp = idx.tcp_site
         for k in range(1, n):
-            u_next = plan.q[k] + ff * plan.qd[k]
-            for u in u_prev + (u_next - u_prev) * fractions:  # the servo targets, interpolated
-                d.ctrl[idx.actuator_ids] = u
+            for u in U[k - 1]:
+                ctrl[ctrl_at] = u
                 mujoco.mj_step(m, d)
-            u_prev = u_next
             t = float(plan.times[k])
-            if not np.all(np.isfinite(d.qpos)) or d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            if not np.isfinite(qpos).all() or bad_qacc.number > 0:
                 rollout.unstable = True
-            rollout.achieved[k] = d.site_xpos[idx.tcp_site]
-            rollout.q[k] = d.qpos[idx.qpos_adr]
-            rollout.qd[k] = d.qvel[idx.dof_adr]
+            rollout.achieved[k] = site_xpos[tcp]
+            rollout.q[k] = qpos[qpos_at]
+            rollout.qd[k] = qvel[dof_at]
             if len(stops):
                 qs = d.qpos[stops[:, 0].astype(int)]
                 stop_max = np.maximum(stop_max, np.maximum(qs - stops[:, 2], stops[:, 1] - qs))
