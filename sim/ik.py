@@ -25,12 +25,14 @@ configuration (:class:`ConstantVelocityLimit`) are stacked once; and
 ones in the same order, so the step is **equal bit for bit** to ``mink.solve_ik(...,
 "daqp", ...)`` (``tests/test_ik.py`` checks it on random configurations, with the
 collision rows active and not); the tracker's IK plan is about 1.5x faster with it
-(``scripts/bench_sim.py``: 250 against 370 us a control tick, the tick's kinematics included).
+(``scripts/bench_sim.py``: 259 against 387 us a control tick on the embedded Panda, the
+tick's kinematics included).
 The one thing left out is ``Configuration.check_limits``, which with mink's default
 ``safety_break=False`` only writes a debug log line.
 
-Any other solver, or a configuration-limited joint that is not a hinge or a slide,
-goes through :func:`mink.solve_ik` unchanged.
+Any other solver goes through :func:`mink.solve_ik` unchanged; a
+:class:`mink.ConfigurationLimit` over ball or free joints, and any other limit, gives
+its rows itself, as in mink.
 
 >>> import mujoco, numpy as np
 >>> xml = '<mujoco><worldbody><body><joint name="j" range="-1 1"/><geom size=".1"/>'\\
