@@ -111,11 +111,13 @@ class _JointRows:
 
     @staticmethod
     def applies(limit: mink.Limit) -> bool:
-        if type(limit) is not mink.ConfigurationLimit or len(limit._ball_qposadr):
-            return False
-        if limit.projection_matrix is None:
+        """A ConfigurationLimit whose rows are all of limited hinge and slide joints."""
+        if type(limit) is not mink.ConfigurationLimit or getattr(limit, "projection_matrix", None) is None:
             return False
         m = limit.model
+        ball = int(mujoco.mjtJoint.mjJNT_BALL)
+        if any(m.jnt_limited[j] and m.jnt_type[j] == ball for j in range(m.njnt)):
+            return False  # mink adds a row per limited ball joint
         types = m.jnt_type[m.dof_jntid[np.asarray(limit.indices, int)]]
         return bool(np.isin(types, _PLAIN_JOINTS).all())
 
@@ -138,7 +140,8 @@ class IKStep:
                  limits: Sequence[mink.Limit], damping: float, solver: str = "daqp"):
         self.configuration, self.tasks, self.limits = configuration, list(tasks), list(limits)
         self.damping, self.solver = damping, solver
-        self.lean = solver == "daqp"
+        # the lean path needs the tasks' residuals (mink >= 1.3 has them; else mink.solve_ik)
+        self.lean = solver == "daqp" and all(hasattr(t, "compute_qp_residual") for t in self.tasks)
         self._rows = [(_JointRows(lim) if _JointRows.applies(lim) else lim) for lim in self.limits]
         nv = configuration.model.nv
         self._diag = np.arange(nv) * (nv + 1)
