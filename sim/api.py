@@ -38,6 +38,7 @@ from sim.scene import Scene
 from sim.scene_cache import SceneCache
 from sim.skills import SkillLayout, check_via_nodes, layout_class
 from sim.tracker import Rollout, Tracker, TrackerConfig
+from sim.traces import trace_arrays
 from sim.trajectory import TimedTrajectory, validate_trajectory
 
 
@@ -149,12 +150,6 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
                            via_windows=[_window(timed_skill, n) for n in nodes], tolerance=via_tolerance)
         renderer.set_caption(**(caption or {}))
         listeners.insert(0, renderer.on_tick)
-    recorder = None
-    if trace:
-        from sim.traces import TraceRecorder
-
-        recorder = TraceRecorder(scene)
-        listeners.insert(0, recorder.on_tick)
     try:  # the renderer stays open until the verdict is known, to end the video on it
         rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=_chain(listeners))
         success, figures = monitor.result()
@@ -175,7 +170,7 @@ def track(X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] |
     if report is not None:
         Path(report).write_text(json.dumps(rep, indent=2) + "\n")
     return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout,
-                       trace=None if recorder is None else recorder.arrays(rollout, layout))
+                       trace=trace_arrays(rollout, layout) if trace else None)
 
 
 def _chain(listeners):

@@ -118,6 +118,9 @@ class Rollout:
     #: Limited joints of the props (e.g. a peg's slide): name -> largest excursion past its
     #: range (m or rad, >= 0) over the rollout.
     prop_end_stops: dict[str, float] = field(default_factory=dict)
+    #: Per contact watch (the keys of ``contacts``), the largest normal force (N) of one of
+    #: its contacts at each tick, one row per tick (0 without contact).
+    contact_force: dict[str, np.ndarray] = field(default_factory=dict)
 
     def max_velocity_ratio(self) -> float:
         """Largest ``|qd_i| / qd_max_i`` of an arm joint over the rollout (1 = at the limit)."""
@@ -155,6 +158,8 @@ class _ContactWatches:
     tick's contacts are sorted into watches by one table lookup, and the contact force
     is computed only for the contacts some watch counts: the same numbers as a loop over
     the contacts per watch, in 11.7 us a tick against 21.6 us (a pressing rollout).
+    Each tick's largest force per watch is returned too: the rollout keeps them
+    (:attr:`Rollout.contact_force`, what :mod:`sim.traces` plots).
     """
 
     def __init__(self, n_geoms: int, watches: list[_ContactWatch]):
@@ -167,26 +172,43 @@ class _ContactWatches:
             self.pairs[np.outer(a, b) | np.outer(b, a)] |= np.uint8(1 << w)
         self._force = np.zeros(6)
 
-    def update(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> None:
+    def _codes(self, data: mujoco.MjData) -> np.ndarray | None:
+        """Each contact's watch bits, 0 where excluded or not touching yet; None when no watch counts one."""
         if data.ncon == 0:
-            return
+            return None
         c = data.contact
         codes = self.pairs[c.geom1, c.geom2]
-        codes[(c.exclude != 0) | (c.dist > 0)] = 0  # excluded, or not touching yet
-        if not codes.any():
-            return
-        touching = np.bitwise_or.reduce(codes)
+        codes[(c.exclude != 0) | (c.dist > 0)] = 0
+        return codes if codes.any() else None
+
+    def peaks(self, model: mujoco.MjModel, data: mujoco.MjData, codes: np.ndarray | None = None) -> np.ndarray:
+        """The largest normal force (N) of a contact of each watch now (0 where it has none)."""
+        peaks = np.zeros(len(self.watches))
+        codes = self._codes(data) if codes is None else codes
+        if codes is None:
+            return peaks
         for k in np.flatnonzero(codes):
             mujoco.mj_contactForce(model, data, int(k), self._force)
             f = float(abs(self._force[0]))
-            for w, watch in enumerate(self.watches):
+            for w in range(len(self.watches)):
                 if codes[k] >> w & 1:
-                    watch.max_force = max(watch.max_force, f)
+                    peaks[w] = max(peaks[w], f)
+        return peaks
+
+    def update(self, model: mujoco.MjModel, data: mujoco.MjData, t: float) -> np.ndarray:
+        """Count this tick at time ``t`` in the watches; return :meth:`peaks`."""
+        codes = self._codes(data)
+        if codes is None:
+            return np.zeros(len(self.watches))
+        peaks = self.peaks(model, data, codes)
+        touching = np.bitwise_or.reduce(codes)
         for w, watch in enumerate(self.watches):
             if touching >> w & 1:
+                watch.max_force = max(watch.max_force, float(peaks[w]))
                 watch.ticks += 1
                 if watch.first_time is None:
                     watch.first_time = t
+        return peaks
 
 
 def _index(ids: np.ndarray) -> "slice | np.ndarray":
@@ -344,6 +366,9 @@ class Tracker:
         stops = self._prop_end_stops()
         stop_max = np.zeros(len(stops))
         watches = self._contact_watches()
+        forces = np.zeros((n, len(watches.watches)))
+        forces[0] = watches.peaks(m, d)  # the start state: shown in the trace, not counted in the summary
+        rollout.contact_force = {w.name: forces[:, i] for i, w in enumerate(watches.watches)}
         rollout.achieved[0] = d.site_xpos[idx.tcp_site]
         rollout.q[0] = d.qpos[idx.qpos_adr]
         if monitor is not None:
@@ -374,7 +399,7 @@ class Tracker:
             if len(stops):
                 qs = d.qpos[stops[:, 0].astype(int)]
                 stop_max = np.maximum(stop_max, np.maximum(qs - stops[:, 2], stops[:, 1] - qs))
-            watches.update(m, d, t)
+            forces[k] = watches.update(m, d, t)
             if monitor is not None:
                 monitor.step(t)
             if on_tick is not None:

@@ -80,7 +80,7 @@ def test_contact_watches_and_trace_agree_with_a_plain_loop_over_the_contacts():
     import mujoco
 
     from sim.skills import PressingLayout
-    from sim.traces import TraceRecorder
+    from sim.traces import trace_arrays
 
     layout = PressingLayout()
     scene = Scene(layout)
@@ -117,23 +117,18 @@ def test_contact_watches_and_trace_agree_with_a_plain_loop_over_the_contacts():
         plain["props"].append(fp)
         plain["table"].append(ft)
 
-    recorder = TraceRecorder(scene)
-
-    def both(k, t, rollout):
-        recorder.on_tick(k, t, rollout)
-        loop(k, t, rollout)
-
     X, _ = layout.scripted_path(60)
     tracker = Tracker(scene)
     rollout = tracker.rollout(TimedTrajectory(layout.frame.to_base(X), 3.0), monitor=layout.monitor(scene),
-                              on_tick=both)
+                              on_tick=loop)
+    trace = trace_arrays(rollout, layout)
     watch = rollout.contacts["hand_props"]
     assert plain["ticks"] > 0 and max(plain["props"]) > 0  # the check has contacts to compare
     assert watch["in_contact_s"] == round(plain["ticks"] * tracker.config.control_dt, 4)
     assert watch["max_normal_force_n"] == round(plain["max"], 3)
     assert watch["first_contact_time_s"] == plain["first"]
-    np.testing.assert_array_equal(recorder.force_props, plain["props"])
-    np.testing.assert_array_equal(recorder.force_table, plain["table"])
+    np.testing.assert_array_equal(trace["force_props"], plain["props"])
+    np.testing.assert_array_equal(trace["force_table"], plain["table"])
 
 
 def test_a_trace_encoded_in_the_worker_is_the_file_save_scene_writes(tmp_path):
@@ -155,3 +150,19 @@ def test_a_trace_encoded_in_the_worker_is_the_file_save_scene_writes(tmp_path):
         np.testing.assert_array_equal(a[k], b[k])
         np.testing.assert_array_equal(b[k], result.trace[k])
     assert (tmp_path / "a" / names["json"]).read_text() == (tmp_path / "b" / names["json"]).read_text()
+
+
+def test_the_trace_force_is_the_largest_over_the_hand_and_the_rest_of_the_arm():
+    """force_props / force_table: one robot contact's largest force per tick, whether the hand's or
+    another link's (the two contact watches of each, :attr:`sim.tracker.Rollout.contact_force`)."""
+    from types import SimpleNamespace
+
+    from sim.traces import trace_arrays
+
+    P = np.zeros((3, 3))
+    rollout = SimpleNamespace(times=np.array([0.0, 0.01, 0.02]), planned=P, achieved=P, duration=0.02, contact_force={
+        "hand_props": np.array([1.0, 0.0, 3.0]), "arm_props": np.array([0.0, 2.0, 1.0]),
+        "hand_table": np.array([0.0, 4.0, 0.0]), "arm_table": np.array([5.0, 0.0, 0.0])})
+    trace = trace_arrays(rollout, PickingLayout())
+    np.testing.assert_array_equal(trace["force_props"], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(trace["force_table"], [5.0, 4.0, 0.0])
