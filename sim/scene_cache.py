@@ -157,8 +157,7 @@ class _Entry:
             setattr(scene.model.stat, f, getattr(model.stat, f))
         np.copyto(scene.model.stat.center, model.stat.center)
         scene.layout = layout
-        mujoco.mj_resetData(scene.model, scene.data)
-        scene.reset()
+        scene.reset()  # (mj_resetData, then the arm at home)
         return scene
 
 
