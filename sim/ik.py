@@ -25,7 +25,7 @@ configuration (:class:`ConstantVelocityLimit`) are stacked once; and
 ones in the same order, so the step is **equal bit for bit** to ``mink.solve_ik(...,
 "daqp", ...)`` (``tests/test_ik.py`` checks it on random configurations, with the
 collision rows active and not); the tracker's IK plan is about 1.5x faster with it
-(``scripts/bench_sim.py``: 259 against 387 us a control tick on the embedded Panda, the
+(``scripts/bench_sim.py``: 133 against 207 us a control tick on the embedded Panda, the
 tick's kinematics included).
 The one thing left out is ``Configuration.check_limits``, which with mink's default
 ``safety_break=False`` only writes a debug log line.

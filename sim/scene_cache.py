@@ -1,11 +1,11 @@
 """One compiled scene per skill and robot, re-posed for each new layout instead of rebuilt.
 
-Building a :class:`~sim.scene.Scene` costs about 140 ms, nearly all of it in Python:
-parsing the robot MJCF again (47 ms), building the arena and the props with
-:mod:`dm_control.mjcf` (38 ms), writing the XML (31 ms) and binding the physics
-(20 ms); MuJoCo compiles it in 4 ms. The scenes of a run differ only in where the
-props stand, so a worker process keeps one scene per (layout class, robot, timestep)
-and :meth:`SceneCache.scene` moves its props for the next layout:
+Building a :class:`~sim.scene.Scene` cost about 140 ms on a slow machine (44-56 ms on a
+fast one), nearly all of it in Python: parsing the robot MJCF again (47 ms of the 140),
+building the arena and the props with :mod:`dm_control.mjcf` (38 ms), writing the XML
+(31 ms) and binding the physics (20 ms); MuJoCo compiles it in 4 ms. The scenes of a run
+differ only in where the props stand, so a worker process keeps one scene per (layout
+class, robot, timestep) and :meth:`SceneCache.scene` moves its props for the next layout:
 
 1. the new layout's props are built (their own MJCF roots only, nothing attached);
 2. their elements are compared with the cached scene's, attribute by attribute:
@@ -19,11 +19,12 @@ and :meth:`SceneCache.scene` moves its props for the next layout:
    ids stay valid; the data is reset.
 
 The model is then the one MuJoCo compiles from the new layout's own MJCF, number for
-number (``tests/test_scene_cache.py`` compares every array of the two), at about a
-fifth of the cost. Anything else -- another prop count or type, an element added or
-removed, a changed string or reference, a skill whose ``connect`` may depend on the
-layout -- builds the scene anew (:attr:`sim.skills.base.SkillLayout.reposable`
-says which skills may be re-posed; the built-in ones).
+number (``tests/test_scene_cache.py`` compares every array of the two), at a third to a
+fifth of the cost (15-20 ms against 44-56 ms on the fast machine). Anything else --
+another prop count or type, an element added or removed, a changed string or reference,
+a skill whose ``connect`` may depend on the layout -- builds the scene anew
+(:attr:`sim.skills.base.SkillLayout.reposable` says which skills may be re-posed; the
+built-in ones).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ Per process, the :class:`~sim.tracker.Tracker` -- the robot's kinematic IK model
 limits -- is built once per robot file and :meth:`~sim.tracker.Tracker.reset` onto
 each scene, and the physics scene is built once per skill and robot and re-posed
 for each task's layout (:class:`~sim.scene_cache.SceneCache`: the same model as a
-scene built for the layout, at a fifth of the cost).
+scene built for the layout, at a third to a fifth of the cost).
 
 A filmed scene renders into a temporary file in the worker and returns the MP4's
 bytes, which the caller writes (so a Ray worker on another machine can film too).
