@@ -30,11 +30,15 @@ search (grid, then pattern search) runs on a Galerkin reduced model of the
 error (:class:`mccb.surrogate.ReducedSSE`), built from exact reproductions at
 the points of the resolution-2 grid and the uniform point. The best
 :data:`SURROGATE_REFINE` grid points of the surrogate are then evaluated
-exactly, the surrogate's minimiser is added to the basis until it stops moving,
-and an exact pattern search polishes the best exact point (starting step
-``8 * tolerance``), so the result is an exact local minimum to ``tolerance``,
-never worse than the screened grid points. The paper's tables (100 nodes) use
-the exact search.
+exactly, the surrogate's minimiser is added to the basis until it stops moving
+(at most :data:`SURROGATE_ROUNDS` times), and an exact pattern search polishes
+the best exact point (starting step ``8 * tolerance``), so the result is an
+exact local minimum to ``tolerance``, never worse than the screened grid points.
+On this path the pattern searches lengthen their step along a walk
+(``max_step``): on RAIL pressing at 10,000 nodes the surrogate's minimiser can
+lie 0.1 to 0.2 from the exact one in a flat valley, and the fixed step of
+``8 * tolerance`` took up to 4,600 exact solves (21.7 s for one model) to walk
+there. The paper's tables (100 nodes) use the exact search, with the fixed step.
 """
 
 from __future__ import annotations
@@ -69,6 +73,10 @@ __all__ = [
 EXACT_SEARCH_UNKNOWNS = 6000
 #: Grid points of the surrogate's ranking that are evaluated exactly.
 SURROGATE_REFINE = 4
+#: Most times the surrogate's minimiser is solved exactly and added to its basis before the exact polish.
+SURROGATE_ROUNDS = 12
+#: Longest pattern-search step of the long-demonstration path (a quarter of a simplex edge).
+MAX_STEP = 0.25
 
 
 def scaling_factors(costs: Sequence[CoordinateCost], demos: np.ndarray) -> np.ndarray:
@@ -210,7 +218,7 @@ class _ExactError:
 
 
 def _surrogate_search(error: _ExactError, grid: np.ndarray, resolution: int, tolerance: float,
-                      max_rounds: int = 4) -> AlphaSearchResult:
+                      max_rounds: int = SURROGATE_ROUNDS) -> AlphaSearchResult:
     """The alpha search of :func:`search_alpha` on a reduced model, polished exactly (long demonstrations)."""
     beta = error.beta
     model = ReducedSSE(error.solver.costs, error.demos, error.nodes)
@@ -233,36 +241,63 @@ def _surrogate_search(error: _ExactError, grid: np.ndarray, resolution: int, tol
     grid_error = best_error
     a_s = alpha
     for _ in range(max_rounds):
-        a_new, _ = _pattern_search(surrogate, a_s, surrogate(a_s), 0.5 / resolution, tolerance)
+        a_new, _ = _pattern_search(surrogate, a_s, surrogate(a_s), 0.5 / resolution, tolerance, MAX_STEP)
         e_new = exact_and_learn(a_new)
         if e_new < best_error:
             alpha, best_error = a_new.copy(), e_new
         if np.max(np.abs(a_new - a_s)) <= tolerance:
             break
         a_s = a_new
-    alpha, best_error = _pattern_search(error, alpha, best_error, 8 * tolerance, tolerance)
+    alpha, best_error = _pattern_search(error, alpha, best_error, 8 * tolerance, tolerance, MAX_STEP)
     return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved,
                              method="surrogate", n_surrogate_evaluations=n_surrogate)
 
 
 def _pattern_search(
-    f: Callable[[np.ndarray], float], x: np.ndarray, fx: float, step: float, tolerance: float
+    f: Callable[[np.ndarray], float], x: np.ndarray, fx: float, step: float, tolerance: float,
+    max_step: float | None = None,
 ) -> tuple[np.ndarray, float]:
-    """Compass search on the simplex along the edge directions e_i - e_k."""
+    """Compass search on the simplex along the edge directions e_i - e_k.
+
+    A sweep tries every direction in turn, keeping each improving step; a sweep without one
+    halves the step, and the search ends when the step falls below ``tolerance`` (no edge step
+    of that length improves: a local minimum to ``tolerance``). With ``max_step``, two
+    improving sweeps in a row double the step while it stays at most ``max_step`` (so every
+    step is the first one times a power of two, and the last one tried is ``tolerance`` when
+    the first is a power-of-two multiple of it): a walk of length L then
+    costs :math:`O(\log(L / \text{step}))` sweeps instead of :math:`O(L / \text{step})`
+    (the long-demonstration path, where a walk of 0.2 at a step of 8e-4 took 4,600 exact
+    solves; the paper's exact search at 100 nodes keeps the fixed step).
+    """
     C = len(x)
     directions = [np.eye(C)[i] - np.eye(C)[k] for i in range(C) for k in range(C) if i != k]
+    walking = False
+
+    def better(fy: float, fx: float) -> bool:
+        return fy < fx - 1e-15 * max(1.0, abs(fx))
+
+    def on_simplex(y: np.ndarray) -> np.ndarray:
+        if np.any(y < -1e-15):
+            y = np.clip(y, 0.0, None)
+            y /= y.sum()
+        return y
+
     while step >= tolerance:
         improved = False
         for d in directions:
-            y = x + step * d
-            if np.any(y < -1e-15):
-                y = np.clip(y, 0.0, None)
-                y /= y.sum()
+            y = on_simplex(x + step * d)
             fy = f(y)
-            if fy < fx - 1e-15 * max(1.0, abs(fx)):
+            if better(fy, fx):
                 x, fx, improved = y, fy, True
         if not improved:
             step *= 0.5
+            walking = False
+        elif max_step is not None and walking:  # the second improving sweep in a row: stride longer
+            if 2.0 * step <= max_step:
+                step *= 2.0
+            walking = False
+        else:
+            walking = True
     return x, fx
 
 

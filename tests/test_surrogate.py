@@ -86,3 +86,33 @@ def test_max_em_samples_is_validated_and_leaves_short_demonstrations_alone(demos
     np.testing.assert_array_equal(capped.mean_, full.mean_)
     with pytest.raises(ValueError, match="max_em_samples"):
         mccb.MCCB(max_em_samples=0).fit(short)
+
+
+def test_long_path_pattern_search_strides_along_a_walk_and_still_ends_at_a_local_minimum():
+    # a flat valley far from the start, as on RAIL pressing at 10,000 nodes (a walk of 0.2 in alpha)
+    target = np.array([0.002, 0.215, 0.783])
+    valley = np.array([0.0, 1.0, -1.0]) / np.sqrt(2)  # trading the tangent for the Laplacian
+    counts = {"fixed": 0, "strided": 0}
+
+    def f_of(name):
+        def f(a):
+            counts[name] += 1
+            r = a - target
+            return float(1e4 * (r @ r - (r @ valley) ** 2) + (r @ valley) ** 2)
+        return f
+
+    start = np.array([0.003, 0.45, 0.547])
+    fixed = balancing._pattern_search(f_of("fixed"), start, f_of("fixed")(start), 8e-4, 1e-4)
+    strided = balancing._pattern_search(f_of("strided"), start, f_of("strided")(start), 8e-4, 1e-4,
+                                        balancing.MAX_STEP)
+    assert counts["strided"] < counts["fixed"] / 5
+    assert strided[1] <= fixed[1] * (1 + 1e-6) + 1e-12
+    np.testing.assert_allclose(strided[0], target, atol=2e-4)
+    assert strided[0].sum() == pytest.approx(1.0) and np.all(strided[0] >= 0)
+    f = f_of("strided")
+    for i in range(3):  # no edge step of the tolerance improves the end point
+        for k in range(3):
+            if i != k:
+                y = strided[0] + 1e-4 * (np.eye(3)[i] - np.eye(3)[k])
+                if np.all(y >= 0):
+                    assert f(y) >= strided[1] - 1e-15
