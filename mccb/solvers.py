@@ -411,9 +411,9 @@ class SolveReport:
         max_violation: Largest violation of a bound (metres) or of ``max_step``
             (metres of step length).
         stationarity: Largest entry of the scaled Lagrangian gradient.
-        rounding_floor: The double-precision floor of J relative to J (see
-            :meth:`BoundedSolver._floor`); the gap is accepted below
-            ``gap_tol + rounding_floor``.
+        rounding_floor: The double-precision floor of the gap relative to J (see
+            :meth:`BoundedSolver._floor` and :meth:`BoundedSolver._gradient_floor`); the
+            gap is accepted below ``gap_tol + rounding_floor``.
         regularised: Iterations whose Newton system was not numerically positive
             definite and was factorised with its diagonal raised (see
             :meth:`BoundedSolver._newton_factor`); the certificate does not use them.
@@ -452,9 +452,12 @@ class BoundedSolver:
 
     **Stated tolerance.** A solution is returned only if every bound holds to
     ``feas_tol`` metres (and every step to ``feas_tol`` metres of length) and
-    the duality gap certifies ``J(x) - J* <= gap_tol * J(x)`` (plus the
-    double-precision floor of J, :meth:`_floor`, negligible unless a coordinate
-    has a near-zero covariance): the lower bound is
+    the duality gap certifies ``J(x) - J* <= gap_tol * J(x)`` plus the
+    double-precision floor of the gap (:meth:`_floor`, negligible unless a coordinate
+    has a near-zero covariance, and :meth:`_gradient_floor`, which grows with the
+    Hessian's condition number; on the RAIL skills about 1e-21 of J at 100 nodes, up to
+    2e-14 at 1,000, 2e-10 at 3,000 and 2e-7 at 10,000; ``last_report.rounding_floor``):
+    the lower bound is
     the Lagrange dual function :math:`\\min_x L(x, \\lambda)` at the final
     multipliers, computed exactly by one more banded solve. Otherwise the
     solver raises :class:`InfeasibleProblemError` (the constraints cannot be
@@ -501,6 +504,7 @@ class BoundedSolver:
         self._g = sum(w * c.g for w, c in zip(self.weights, self.costs))
         # the scaled gradient 2 sigma (H x - g) is H2 x - g2: one sparse product and one subtraction
         self._H2 = _for_products(2.0 * self._sigma * H)
+        self._H2_abs = _for_products(abs(2.0 * self._sigma * H))  # the size of H2 x's terms (rounding floor)
         self._g2 = 2.0 * self._sigma * self._g
         self._const = float(sum(w * (c.m @ c.m) for w, c in zip(self.weights, self.costs)))
         # length scale of the box constraints (they are scaled to O(1)): the span of the first
@@ -834,6 +838,29 @@ class BoundedSolver:
         """
         return 4.0 * float(self._H_diag @ (np.finfo(float).eps * x) ** 2)
 
+    def _gradient_floor(self, x: np.ndarray, factor: np.ndarray, st: dict) -> float:
+        """The gap that rounding the gradient alone gives at the optimum: :math:`\tfrac12 e^\top
+        (\nabla^2 L)^{-1} e / \sigma`, with :math:`e` of the size of that rounding.
+
+        The certificate's :math:`\tfrac12 r^\top (\nabla^2 L)^{-1} r` is formed from the gradient
+        :math:`r = 2\sigma(Hx - g) + J^\top\lambda`, whose entries are differences of terms of
+        size :math:`(|H| |x| + |g|)_k`; at the exact optimum the computed r is their rounding, of
+        size :math:`e_k = \epsilon (|H| |x| + |g|)_k` in unknown directions (fixed
+        pseudo-random signs here, so the floor is deterministic). The Hessian's condition
+        number grows like :math:`T^4` with a Laplacian cost, so this floor grows with the
+        length: on the RAIL skills about 1e-21 of J at 100 nodes, up to 2e-14 at 1,000,
+        2e-10 at 3,000 and 2e-7 at 10,000. There the computed gaps stopped falling at 1e-9
+        to 4e-8 and the iterates then drifted: SolverError after 100 iterations on 5 of 6
+        RAIL pushing ensemble reproductions with a lower bound and ``max_step``, before this
+        floor was counted. One more banded solve.
+        """
+        signs = st.get("signs")
+        if signs is None:
+            signs = st["signs"] = np.where(np.random.default_rng(0).random(len(x)) < 0.5, -1.0, 1.0)
+        e = np.finfo(float).eps * (self._H2_abs @ np.abs(x) + np.abs(self._g2)) * signs
+        e[st["fixed"]] = 0.0
+        return max(0.5 * float(e @ self._solve(factor, e, st)), 0.0) / self._sigma
+
     def _objective(self, x: np.ndarray) -> float:
         """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
         return float(sum(w * c.value(x.reshape(self.n_nodes, self.n_dims)) for w, c in zip(self.weights, self.costs)))
@@ -873,7 +900,7 @@ class BoundedSolver:
         gap_abs = max((-float(lam @ f) + 0.5 * float(r @ newton)) / self._sigma, 0.0)
         dual = objective - gap_abs
         gap = gap_abs / max(objective, 1e-300)
-        floor = self._floor(x)
+        floor = self._floor(x) + self._gradient_floor(x, factor, st)
         ok = gap_abs <= self.gap_tol * objective + floor
         if not ok and not final:
             return None

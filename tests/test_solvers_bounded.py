@@ -195,6 +195,36 @@ def test_a_newton_system_that_no_regularisation_mends_raises(rail_dir):
         solver.solve(points, Bounds.from_user(lower, None, step, 100, 3))
 
 
+def test_bounded_reproductions_at_10000_nodes_are_certified_to_their_reported_floor(rail_dir):
+    # RAIL pushing at 10,000 nodes: the Hessian's condition number leaves the certified gap at 1e-9
+    # to 4e-8; before the gradient's rounding floor was counted, demonstration 2's problem ended in
+    # SolverError after 100 iterations (and the cvxpy fallback answered optimal_inaccurate)
+    T = 10_000
+    D = mccb.preprocess(mccb.datasets.load_rail(rail_dir / "subject_5_pushing.mat"), n_nodes=T)
+    model = mccb.MCCB(weights="paper").fit(D)
+    j = 2
+    free = model.reproduce(D[j, 0], D[j, -1])
+    lower = np.full((T, 3), -np.inf)
+    a, b = int(0.4 * T), int(0.56 * T)
+    lower[a:b, 2] = free[a:b, 2] + 0.01
+    step = float(np.max(np.linalg.norm(np.diff(free, axis=0), axis=1))) * 0.8
+    X = model.reproduce(D[j, 0], D[j, -1], lower=lower, max_step=step)
+    report = model.last_solve_report
+    assert report is not None  # BoundedSolver's answer, not the fallback's
+    assert report.relative_gap <= 1e-9 + report.rounding_floor and report.rounding_floor < 1e-6
+    assert np.all(X[a:b, 2] >= lower[a:b, 2] - 1e-9)
+    assert np.max(np.linalg.norm(np.diff(X, axis=0), axis=1)) <= step + 1e-9
+
+
+def test_the_gaps_rounding_floor_is_negligible_at_the_papers_100_nodes(picking_model, picking_demos):
+    D = picking_demos
+    free = picking_model.reproduce(D[0, 0], D[0, -1], {31: D[0, 31], 64: D[0, 64]})
+    lower = np.full(free.shape, -np.inf)
+    lower[40:56, 2] = free[40:56, 2] + 0.01
+    picking_model.reproduce(D[0, 0], D[0, -1], {31: D[0, 31], 64: D[0, 64]}, lower=lower)
+    assert picking_model.last_solve_report.rounding_floor < 1e-15
+
+
 def test_unreachable_bound_raises_and_names_it(picking_model, picking_demos):
     start, goal = picking_demos[0, 0], picking_demos[0, -1]
     free = picking_model.reproduce(start, goal)
