@@ -31,20 +31,23 @@ error (:class:`mccb.surrogate.ReducedSSE`), built from exact reproductions at
 the points of the resolution-2 grid and the uniform point. The best
 :data:`SURROGATE_REFINE` grid points of the surrogate are then evaluated
 exactly, the surrogate's minimiser is added to the basis until it stops moving
-(at most :data:`SURROGATE_ROUNDS` times), and an exact pattern search polishes
-the best exact point (starting step ``8 * tolerance``), so the result is an
-exact local minimum to ``tolerance``, never worse than the screened grid points.
-On this path the pattern searches lengthen their step along a walk
-(``max_step``): on RAIL pressing at 10,000 nodes the surrogate's minimiser can
-lie 0.1 to 0.2 from the exact one in a flat valley, and the fixed step of
-``8 * tolerance`` took up to 4,600 exact solves (21.7 s for one model) to walk
-there. The paper's tables (100 nodes) use the exact search, with the fixed step.
+(at most :data:`SURROGATE_ROUNDS` times), damped Gauss-Newton steps on the exact
+sensitivities of the reproductions refine the best exact point
+(:func:`_gauss_newton`), and an exact pattern search at step ``tolerance``
+ends the search, so the result is an exact local minimum to ``tolerance``,
+never worse than the screened grid points. The surrogate's minimiser can lie 0.1
+to 0.2 from the exact one in a flat valley (RAIL pressing at 10,000 nodes), and
+the exact pattern search that polished it at a fixed step of ``8 * tolerance``
+took up to 4,600 exact solves (21.7 s for one model) to walk there; Gauss-Newton
+gets there in a few steps, and the pattern searches of this path lengthen their
+step along a walk (``max_step``). The paper's tables (100 nodes) use the exact
+search, with the fixed step.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import product
+from itertools import combinations, product
 from typing import Callable, Sequence
 
 import numpy as np
@@ -66,6 +69,7 @@ __all__ = [
     "balance",
     "EXACT_SEARCH_UNKNOWNS",
     "SURROGATE_REFINE",
+    "sensitivities",
 ]
 
 #: Above this many unknowns (T n) the alpha search screens with a reduced model
@@ -217,6 +221,101 @@ class _ExactError:
         return self._cache[key]
 
 
+def _simplex_qp(alpha: np.ndarray, b: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """argmin of :math:`2 b^\top \Delta + \Delta^\top G \Delta` over :math:`\alpha + \Delta` on the simplex
+    (G symmetric positive definite): every face of the simplex solved exactly, the best kept."""
+    C = len(alpha)
+    best, best_m = np.zeros(C), 0.0
+    for size in range(1, C + 1):
+        for free in combinations(range(C), size):
+            F = list(free)
+            zero = [k for k in range(C) if k not in free]
+            # Delta_k = -alpha_k off the face; on it min 2 b_F' D + D' G_FF D + 2 D' G_FZ D_Z s.t. sum D = sum alpha_Z
+            dz = -alpha[zero]
+            rhs_b = b[F] + G[np.ix_(F, zero)] @ dz
+            K = np.zeros((size + 1, size + 1))
+            K[:size, :size] = 2 * G[np.ix_(F, F)]
+            K[:size, size] = 1.0
+            K[size, :size] = 1.0
+            try:
+                sol = np.linalg.solve(K, np.concatenate([-2 * rhs_b, [-dz.sum()]]))
+            except np.linalg.LinAlgError:
+                continue
+            D = np.zeros(C)
+            D[F], D[zero] = sol[:size], dz
+            if np.any(alpha + D < -1e-15):
+                continue
+            m = 2 * b @ D + D @ G @ D
+            if m < best_m:
+                best, best_m = D, m
+    return best
+
+
+def sensitivities(solver: EqualitySolver, alpha: np.ndarray, beta: np.ndarray, nodes: np.ndarray,
+                  X: np.ndarray) -> np.ndarray:
+    """Derivatives of the reproductions X (J, T, n) at ``alpha`` (w = alpha / beta) with respect to alpha.
+
+    Differentiating the reduced system :math:`H_{FF}(w)\, z_j = (g(w) - H(w)\, e_j)_F` (the fixed
+    entries of :math:`x_j = e_j + z_j` do not move) gives
+
+    .. math:: \frac{\partial x_j}{\partial \alpha_i} = \frac{1}{\beta_i}\,
+              H_{FF}^{-1} \big(g_i - H_i x_j\big)_F ,
+
+    one banded solve with C J right-hand sides on the factorisation of the solve of X.
+
+    Returns:
+        (T n, C, J): ``S[:, i, j]`` the derivative of demonstration j's flattened reproduction.
+    """
+    J = X.shape[0]
+    flat = X.reshape(J, -1).T  # (Tn, J)
+    rhs = np.concatenate([(c.g[:, None] - c.H @ flat) / beta[i] for i, c in enumerate(solver.costs)], axis=1)
+    return solver.solve_free(alpha / beta, nodes, rhs).reshape(flat.shape[0], len(beta), J)
+
+
+def _gauss_newton(error: _ExactError, alpha: np.ndarray, fx: float, tolerance: float,
+                  max_iter: int = 30) -> tuple[np.ndarray, float]:
+    """Damped Gauss-Newton steps on the simplex from ``alpha``, on exact sensitivities.
+
+    For demonstration j, :math:`\partial x_j / \partial w_i = H_{FF}^{-1} (g_i - H_i x_j)_F`
+    (differentiating :math:`H_{FF}(w) z_j = (g(w) - H(w) e_j)_F`), one banded solve with
+    C N right-hand sides on the factor of the exact evaluation; with
+    :math:`S_{ij} = \partial x_j / \partial \alpha_i` (w = alpha / beta) the error is modelled as
+    :math:`\mathrm{SSE} + 2 b^\top\Delta + \Delta^\top G \Delta`,
+    :math:`b_i = \sum_j S_{ij}^\top (x_j - d_j)`, :math:`G = \sum_j S_j^\top S_j` (Levenberg-Marquardt
+    damped), minimised on the simplex exactly (:func:`_simplex_qp`). Stops when a step is
+    shorter than ``tolerance / 4`` or its model decrease below 1e-12 of the error.
+    """
+    solver, beta, nodes, values, demos = error.solver, error.beta, error.nodes, error.values, error.demos
+    J, T, n = demos.shape
+    lm = 1e-3  # Levenberg-Marquardt damping, relative to G's diagonal
+    for _ in range(max_iter):
+        w = alpha / beta
+        try:
+            X = solver.solve(w, nodes, values)  # factor cached by the evaluation of alpha
+        except InfeasibleProblemError:
+            break
+        R = (X - demos).reshape(J, T * n).T  # (Tn, J), zero at the fixed entries
+        S = sensitivities(solver, alpha, beta, nodes, X)
+        b = np.einsum("kij,kj->i", S, R)
+        G = np.einsum("kij,klj->il", S, S)
+        while True:
+            D = _simplex_qp(alpha, b, G + lm * np.diag(np.diag(G)))
+            predicted = -(2 * b @ D + D @ G @ D)
+            if np.max(np.abs(D)) < tolerance / 4 or predicted <= 1e-12 * fx:
+                return alpha, fx
+            y = np.clip(alpha + D, 0.0, None)
+            y /= y.sum()
+            fy = error(y)
+            if fy < fx:
+                alpha, fx = y, fy
+                lm = max(lm / 3, 1e-9)
+                break
+            lm *= 10
+            if lm > 1e6:
+                return alpha, fx
+    return alpha, fx
+
+
 def _surrogate_search(error: _ExactError, grid: np.ndarray, resolution: int, tolerance: float,
                       max_rounds: int = SURROGATE_ROUNDS) -> AlphaSearchResult:
     """The alpha search of :func:`search_alpha` on a reduced model, polished exactly (long demonstrations)."""
@@ -248,7 +347,8 @@ def _surrogate_search(error: _ExactError, grid: np.ndarray, resolution: int, tol
         if np.max(np.abs(a_new - a_s)) <= tolerance:
             break
         a_s = a_new
-    alpha, best_error = _pattern_search(error, alpha, best_error, 8 * tolerance, tolerance, MAX_STEP)
+    alpha, best_error = _gauss_newton(error, alpha, best_error, tolerance)
+    alpha, best_error = _pattern_search(error, alpha, best_error, tolerance, tolerance, MAX_STEP)
     return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved,
                              method="surrogate", n_surrogate_evaluations=n_surrogate)
 

@@ -233,6 +233,30 @@ class EqualitySolver:
         X = x.T.reshape(-1, self.n_nodes, self.n_dims)
         return X[0] if single else X
 
+    def solve_free(self, weights: np.ndarray, nodes: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """:math:`H_{FF}^{-1} b_F` for the weights' system with these fixed nodes (zero at the fixed entries).
+
+        Uses the factorisation :meth:`solve` keeps for ``(weights, nodes)`` (e.g. for the
+        sensitivities of a solution to the weights, :func:`mccb.balancing.search_alpha`).
+
+        Args:
+            weights: (C,) weights.
+            nodes: (m,) fixed node indices.
+            rhs: (T n,) or (T n, k) right-hand sides; their fixed entries are ignored.
+
+        Raises:
+            InfeasibleProblemError: as :meth:`solve`.
+        """
+        weights = np.asarray(weights, dtype=float)
+        nodes = np.asarray(nodes, dtype=np.intp)
+        factor, _, _, fixed_idx, _ = self._prepare(weights, nodes)[:5]
+        b = np.array(rhs, dtype=float, order="F")
+        b[fixed_idx] = 0.0  # the fixed rows of the system are d I: their solution is then zero
+        y, info = _pbtrs(factor, b, lower=1, overwrite_b=1)
+        if info != 0:  # pragma: no cover - only on an invalid argument
+            raise RuntimeError(f"LAPACK pbtrs failed with info={info}")
+        return y
+
     def solve_many(self, weights: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`solve` for many weight vectors at once (the alpha search's grid).
 

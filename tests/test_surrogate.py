@@ -116,3 +116,37 @@ def test_long_path_pattern_search_strides_along_a_walk_and_still_ends_at_a_local
                 y = strided[0] + 1e-4 * (np.eye(3)[i] - np.eye(3)[k])
                 if np.all(y >= 0):
                     assert f(y) >= strided[1] - 1e-15
+
+
+def test_sensitivities_of_the_reproductions_match_finite_differences(picking_model, picking_demos):
+    solver, beta = picking_model._equality, picking_model.beta_
+    nodes = np.array([0, 31, 64, 99])
+    values = picking_demos[:, nodes, :]
+    alpha = np.array([0.2, 0.3, 0.5])
+    X = solver.solve(alpha / beta, nodes, values)
+    S = balancing.sensitivities(solver, alpha, beta, nodes, X)
+    h = 1e-4  # central differences: truncation O(h^2), the solves' rounding over h
+    for i in range(3):
+        e = np.eye(3)[i] * h
+        fd = (solver.solve((alpha + e) / beta, nodes, values) - solver.solve((alpha - e) / beta, nodes, values)) / (2 * h)
+        np.testing.assert_allclose(S[:, i, :].T.reshape(fd.shape), fd, rtol=1e-4, atol=1e-6 * np.max(np.abs(fd)))
+    fixed = (nodes[:, None] * 3 + np.arange(3)).ravel()
+    assert np.all(S[fixed] == 0.0)  # the constrained points do not move
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_simplex_step_is_the_qps_minimiser(seed):
+    import cvxpy as cp
+
+    rng = np.random.default_rng(seed)
+    alpha = rng.dirichlet(np.ones(3)) if seed % 2 else np.array([0.0, 0.02, 0.98])
+    A = rng.normal(size=(3, 3))
+    G = A @ A.T + 1e-3 * np.eye(3)
+    b = rng.normal(size=3) * (10.0 if seed > 2 else 0.1)  # large gradients push the step onto faces
+    D = balancing._simplex_qp(alpha, b, G)
+    d = cp.Variable(3)
+    problem = cp.Problem(cp.Minimize(2 * b @ d + cp.quad_form(d, G)), [cp.sum(d) == 0, alpha + d >= 0])
+    problem.solve(solver=cp.CLARABEL)
+    ours = 2 * b @ D + D @ G @ D
+    assert ours <= problem.value + 1e-9 * max(1.0, abs(problem.value))
+    assert abs(D.sum()) < 1e-12 and np.all(alpha + D >= -1e-12)
