@@ -78,7 +78,7 @@ EXACT_SEARCH_UNKNOWNS = 6000
 #: Grid points of the surrogate's ranking that are evaluated exactly.
 SURROGATE_REFINE = 4
 #: Most times the surrogate's minimiser is solved exactly and added to its basis before the exact polish.
-SURROGATE_ROUNDS = 12
+SURROGATE_ROUNDS = 4
 #: Longest pattern-search step of the long-demonstration path (a quarter of a simplex edge).
 MAX_STEP = 0.25
 
