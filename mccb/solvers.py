@@ -438,9 +438,6 @@ class SolveReport:
         rounding_floor: The double-precision floor of the gap relative to J (see
             :meth:`BoundedSolver._floor` and :meth:`BoundedSolver._gradient_floor`); the
             gap is accepted below ``gap_tol + rounding_floor``.
-        regularised: Iterations whose Newton system was not numerically positive
-            definite and was factorised with its diagonal raised (see
-            :meth:`BoundedSolver._newton_factor`); the certificate does not use them.
     """
 
     iterations: int
@@ -450,7 +447,6 @@ class SolveReport:
     max_violation: float
     stationarity: float
     rounding_floor: float = 0.0
-    regularised: int = 0
 
 
 class BoundedSolver:
@@ -600,39 +596,6 @@ class BoundedSolver:
                 "demonstrations show under near-zero covariances, or a coordinate weight of zero)"
             )
         return factor
-
-    #: Relative raises of the Newton system's diagonal tried, in turn, when it is not numerically
-    #: positive definite (:meth:`_newton_factor`).
-    REGULARISATION = (1e-12, 1e-10, 1e-8, 1e-6)
-
-    def _newton_factor(self, build, st: dict) -> np.ndarray:
-        """Factor of an iteration's Newton system ``build()``, regularised if it must be.
-
-        Near the optimum the multipliers of the active constraints over their slacks,
-        :math:`\lambda_i / s_i`, grow without bound, and the rounding of the large entries
-        :math:`J^\top \operatorname{diag}(\lambda / s) J` can leave the band short of
-        positive definite, which it is in exact arithmetic. Then the diagonal is raised by a
-        relative :math:`\delta` in :data:`REGULARISATION` (:math:`M + \delta \operatorname{diag}(M)`,
-        the smallest that factorises) -- a damped Newton direction, as interior-point codes
-        regularise (e.g. IPOPT's inertia correction, Wachter & Biegler 2006, Sec. 3.1). The
-        returned solution is still certified with the exact Lagrangian Hessian
-        (:meth:`_certify`), which is positive definite. Seen at 10,000 nodes on RAIL picking,
-        where a change of alpha in the ninth digit made the 29th iteration's band fail.
-        """
-        try:
-            return self._factor(build(), st)
-        except SolverError as exc:
-            singular = exc
-        for delta in self.REGULARISATION:
-            ab = build()
-            ab[0] *= 1.0 + delta
-            try:
-                factor = self._factor(ab, st)
-            except SolverError:
-                continue
-            self._n_regularised += 1
-            return factor
-        raise singular
 
     def _solve(self, factor: np.ndarray, rhs: np.ndarray, st: dict, overwrite: bool = False) -> np.ndarray:
         """Solution of the factorised system for ``rhs`` (its fixed entries read as zero);
@@ -796,7 +759,6 @@ class BoundedSolver:
         np.maximum(-f, 1e-2, out=s)
         lam.fill(1e-2)
         tau = 0.995  # fraction of the step to the boundary
-        self._n_regularised = 0
         args = (st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds)
         for it in range(1, self.max_iter + 1):
             grad = grad_f0(x)
@@ -808,7 +770,7 @@ class BoundedSolver:
                 if out is not None:
                     return out
             w = lam / s
-            factor = self._newton_factor(lambda: hessian(lam, w, d), st)
+            factor = self._factor(hessian(lam, w, d), st)
             neg_w_rp, neg_rp, neg_lam = -w * r_p, -r_p, -lam
 
             def direction(delta):
@@ -929,7 +891,7 @@ class BoundedSolver:
         if not ok and not final:
             return None
         self.last_report = SolveReport(it, objective, dual, gap, max(max_viol, 0.0), float(np.max(np.abs(r))),
-                                       floor / max(objective, 1e-300), self._n_regularised)
+                                       floor / max(objective, 1e-300))
         if not ok:
             raise SolverError(
                 f"the interior-point method stopped after {it} iterations with a certified relative gap of "

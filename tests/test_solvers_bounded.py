@@ -7,8 +7,6 @@ with multipliers found by scipy's bounded least squares.
 
 from __future__ import annotations
 
-import inspect
-
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -17,7 +15,7 @@ from scipy.optimize import lsq_linear
 
 import mccb
 from mccb.constraints import Bounds
-from mccb.exceptions import InfeasibleProblemError, SolverError
+from mccb.exceptions import InfeasibleProblemError
 from mccb.solvers import BoundedSolver, ConvexSolver
 
 
@@ -149,50 +147,6 @@ def test_small_problem_agrees_with_clarabel(rail_dir, side):
         assert np.max(X[10:30, 1] - upper[10:30, 1]) > -1e-6  # the bound is active
     # same inputs, fresh solver: identical output
     np.testing.assert_array_equal(X, BoundedSolver(model.encoding_.costs, model.weights_).solve(points, bounds))
-
-
-def _failing_first_attempts(solver, every):
-    """Make every ``every``-th iteration's first factorisation of its Newton band fail, as rounding
-    did at 10,000 nodes on RAIL picking (the raised diagonals of the retries factorise)."""
-    real, seen = solver._factor, {"newton": 0, "failed": 0}
-
-    def factor(ab, st):
-        caller = inspect.stack()[1]
-        if caller.function == "_newton_factor" and caller.frame.f_locals.get("delta") is None:
-            seen["newton"] += 1
-            if seen["newton"] % every == 0:
-                seen["failed"] += 1
-                raise SolverError("not numerically positive definite (injected)")
-        return real(ab, st)
-
-    solver._factor = factor
-    return seen
-
-
-def test_a_newton_system_short_of_positive_definite_is_regularised_and_still_certified(rail_dir):
-    model, points, lower, step = _model(rail_dir, 100)
-    bounds = Bounds.from_user(lower, None, step, 100, 3)
-    plain = BoundedSolver(model.encoding_.costs, model.weights_)
-    X = plain.solve(points, bounds)
-    assert plain.last_report.regularised == 0
-    solver = BoundedSolver(model.encoding_.costs, model.weights_)
-    seen = _failing_first_attempts(solver, every=3)
-    Y = solver.solve(points, bounds)
-    report = solver.last_report
-    assert seen["failed"] >= 3 and report.regularised == seen["failed"]
-    assert report.relative_gap <= solver.gap_tol + report.rounding_floor and report.max_violation <= 1e-9
-    assert _objective(solver, Y) == pytest.approx(_objective(plain, X), rel=1e-8)
-    assert np.max(np.abs(X - Y)) < 1e-5
-
-
-def test_a_newton_system_that_no_regularisation_mends_raises(rail_dir):
-    model, points, lower, step = _model(rail_dir, 100)
-    solver = BoundedSolver(model.encoding_.costs, model.weights_)
-    real = solver._factor
-    solver._factor = lambda ab, st: (_ for _ in ()).throw(SolverError("injected")) \
-        if inspect.stack()[1].function == "_newton_factor" else real(ab, st)
-    with pytest.raises(SolverError, match="injected"):
-        solver.solve(points, Bounds.from_user(lower, None, step, 100, 3))
 
 
 def test_bounded_reproductions_at_10000_nodes_are_certified_to_their_reported_floor(rail_dir):
