@@ -222,7 +222,7 @@ class _ExactError:
 
 
 def _simplex_qp(alpha: np.ndarray, b: np.ndarray, G: np.ndarray) -> np.ndarray:
-    """argmin of :math:`2 b^\top \Delta + \Delta^\top G \Delta` over :math:`\alpha + \Delta` on the simplex
+    """argmin of :math:`2 b^\\top \\Delta + \\Delta^\\top G \\Delta` over :math:`\\alpha + \\Delta` on the simplex
     (G symmetric positive definite): every face of the simplex solved exactly, the best kept."""
     C = len(alpha)
     best, best_m = np.zeros(C), 0.0
@@ -255,11 +255,11 @@ def sensitivities(solver: EqualitySolver, alpha: np.ndarray, beta: np.ndarray, n
                   X: np.ndarray) -> np.ndarray:
     """Derivatives of the reproductions X (J, T, n) at ``alpha`` (w = alpha / beta) with respect to alpha.
 
-    Differentiating the reduced system :math:`H_{FF}(w)\, z_j = (g(w) - H(w)\, e_j)_F` (the fixed
+    Differentiating the reduced system :math:`H_{FF}(w)\\, z_j = (g(w) - H(w)\\, e_j)_F` (the fixed
     entries of :math:`x_j = e_j + z_j` do not move) gives
 
-    .. math:: \frac{\partial x_j}{\partial \alpha_i} = \frac{1}{\beta_i}\,
-              H_{FF}^{-1} \big(g_i - H_i x_j\big)_F ,
+    .. math:: \\frac{\\partial x_j}{\\partial \\alpha_i} = \\frac{1}{\\beta_i}\\,
+              H_{FF}^{-1} \\big(g_i - H_i x_j\\big)_F ,
 
     one banded solve with C J right-hand sides on the factorisation of the solve of X.
 
@@ -276,12 +276,12 @@ def _gauss_newton(error: _ExactError, alpha: np.ndarray, fx: float, tolerance: f
                   max_iter: int = 30) -> tuple[np.ndarray, float]:
     """Damped Gauss-Newton steps on the simplex from ``alpha``, on exact sensitivities.
 
-    For demonstration j, :math:`\partial x_j / \partial w_i = H_{FF}^{-1} (g_i - H_i x_j)_F`
+    For demonstration j, :math:`\\partial x_j / \\partial w_i = H_{FF}^{-1} (g_i - H_i x_j)_F`
     (differentiating :math:`H_{FF}(w) z_j = (g(w) - H(w) e_j)_F`), one banded solve with
     C N right-hand sides on the factor of the exact evaluation; with
-    :math:`S_{ij} = \partial x_j / \partial \alpha_i` (w = alpha / beta) the error is modelled as
-    :math:`\mathrm{SSE} + 2 b^\top\Delta + \Delta^\top G \Delta`,
-    :math:`b_i = \sum_j S_{ij}^\top (x_j - d_j)`, :math:`G = \sum_j S_j^\top S_j` (Levenberg-Marquardt
+    :math:`S_{ij} = \\partial x_j / \\partial \\alpha_i` (w = alpha / beta) the error is modelled as
+    :math:`\\mathrm{SSE} + 2 b^\\top\\Delta + \\Delta^\\top G \\Delta`,
+    :math:`b_i = \\sum_j S_{ij}^\\top (x_j - d_j)`, :math:`G = \\sum_j S_j^\\top S_j` (Levenberg-Marquardt
     damped), minimised on the simplex exactly (:func:`_simplex_qp`). Stops when a step is
     shorter than ``tolerance / 4`` or its model decrease below 1e-12 of the error.
     """
@@ -365,7 +365,7 @@ def _pattern_search(
     improving sweeps in a row double the step while it stays at most ``max_step`` (so every
     step is the first one times a power of two, and the last one tried is ``tolerance`` when
     the first is a power-of-two multiple of it): a walk of length L then
-    costs :math:`O(\log(L / \text{step}))` sweeps instead of :math:`O(L / \text{step})`
+    costs :math:`O(\\log(L / \\text{step}))` sweeps instead of :math:`O(L / \\text{step})`
     (the long-demonstration path, where a walk of 0.2 at a step of 8e-4 took 4,600 exact
     solves; the paper's exact search at 100 nodes keeps the fixed step).
     """

@@ -825,13 +825,13 @@ class BoundedSolver:
         return 4.0 * float(self._H_diag @ (np.finfo(float).eps * x) ** 2)
 
     def _gradient_floor(self, x: np.ndarray, factor: np.ndarray, st: dict) -> float:
-        """The gap that rounding the gradient alone gives at the optimum: :math:`\tfrac12 e^\top
-        (\nabla^2 L)^{-1} e / \sigma`, with :math:`e` of the size of that rounding.
+        """The gap that rounding the gradient alone gives at the optimum: :math:`\\tfrac12 e^\\top
+        (\\nabla^2 L)^{-1} e / \\sigma`, with :math:`e` of the size of that rounding.
 
-        The certificate's :math:`\tfrac12 r^\top (\nabla^2 L)^{-1} r` is formed from the gradient
-        :math:`r = 2\sigma(Hx - g) + J^\top\lambda`, whose entries are differences of terms of
+        The certificate's :math:`\\tfrac12 r^\\top (\\nabla^2 L)^{-1} r` is formed from the gradient
+        :math:`r = 2\\sigma(Hx - g) + J^\\top\\lambda`, whose entries are differences of terms of
         size :math:`(|H| |x| + |g|)_k`; at the exact optimum the computed r is their rounding, of
-        size :math:`e_k = \epsilon (|H| |x| + |g|)_k` in unknown directions (fixed
+        size :math:`e_k = \\epsilon (|H| |x| + |g|)_k` in unknown directions (fixed
         pseudo-random signs here, so the floor is deterministic). The Hessian's condition
         number grows like :math:`T^4` with a Laplacian cost, so this floor grows with the
         length: on the RAIL skills about 1e-21 of J at 100 nodes, up to 2e-14 at 1,000,

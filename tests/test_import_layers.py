@@ -156,3 +156,16 @@ def test_the_core_never_imports_sim():
                 assert not any(a.name.split(".")[0] == "sim" for a in node.names), path
             elif isinstance(node, ast.ImportFrom) and not node.level:
                 assert (node.module or "").split(".")[0] != "sim", path
+
+
+def test_every_source_compiles_without_warnings():
+    # an invalid escape in a docstring ("\top" is a tab and "op", "\Delta" a DeprecationWarning) garbles its maths
+    import warnings
+
+    root = Path(__file__).resolve().parents[1]
+    sources = [p for d in ("mccb", "sim", "scripts", "tests") for p in sorted((root / d).rglob("*.py"))]
+    assert len(sources) > 50
+    for path in sources:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            compile(path.read_text(encoding="utf-8"), str(path), "exec")
