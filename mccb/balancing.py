@@ -288,12 +288,14 @@ def _gauss_newton(error: _ExactError, alpha: np.ndarray, fx: float, tolerance: f
     solver, beta, nodes, values, demos = error.solver, error.beta, error.nodes, error.values, error.demos
     J, T, n = demos.shape
     lm = 1e-3  # Levenberg-Marquardt damping, relative to G's diagonal
+    X = None  # the reproductions at alpha, when its evaluation just computed them
+    solved: list[np.ndarray] = []
     for _ in range(max_iter):
-        w = alpha / beta
-        try:
-            X = solver.solve(w, nodes, values)  # factor cached by the evaluation of alpha
-        except InfeasibleProblemError:
-            break
+        if X is None:
+            try:
+                X = solver.solve(alpha / beta, nodes, values)  # factor cached by the evaluation of alpha
+            except InfeasibleProblemError:
+                break
         R = (X - demos).reshape(J, T * n).T  # (Tn, J), zero at the fixed entries
         S = sensitivities(solver, alpha, beta, nodes, X)
         b = np.einsum("kij,kj->i", S, R)
@@ -305,9 +307,10 @@ def _gauss_newton(error: _ExactError, alpha: np.ndarray, fx: float, tolerance: f
                 return alpha, fx
             y = np.clip(alpha + D, 0.0, None)
             y /= y.sum()
-            fy = error(y)
+            solved.clear()
+            fy = error(y, learn=solved.append)
             if fy < fx:
-                alpha, fx = y, fy
+                alpha, fx, X = y, fy, (solved[0] if solved else None)
                 lm = max(lm / 3, 1e-9)
                 break
             lm *= 10
@@ -372,22 +375,15 @@ def _pattern_search(
     C = len(x)
     directions = [np.eye(C)[i] - np.eye(C)[k] for i in range(C) for k in range(C) if i != k]
     walking = False
-
-    def better(fy: float, fx: float) -> bool:
-        return fy < fx - 1e-15 * max(1.0, abs(fx))
-
-    def on_simplex(y: np.ndarray) -> np.ndarray:
-        if np.any(y < -1e-15):
-            y = np.clip(y, 0.0, None)
-            y /= y.sum()
-        return y
-
     while step >= tolerance:
         improved = False
         for d in directions:
-            y = on_simplex(x + step * d)
+            y = x + step * d
+            if np.any(y < -1e-15):
+                y = np.clip(y, 0.0, None)
+                y /= y.sum()
             fy = f(y)
-            if better(fy, fx):
+            if fy < fx - 1e-15 * max(1.0, abs(fx)):
                 x, fx, improved = y, fy, True
         if not improved:
             step *= 0.5

@@ -150,3 +150,19 @@ def test_the_simplex_step_is_the_qps_minimiser(seed):
     ours = 2 * b @ D + D @ G @ D
     assert ours <= problem.value + 1e-9 * max(1.0, abs(problem.value))
     assert abs(D.sum()) < 1e-12 and np.all(alpha + D >= -1e-12)
+
+
+@pytest.mark.parametrize("start", [[1 / 3, 1 / 3, 1 / 3], [0.6, 0.2, 0.2], [0.05, 0.9, 0.05]])
+def test_gauss_newton_reaches_the_exact_searchs_minimum_in_a_few_solves(picking_model, picking_demos, start):
+    # on the paper's 100 nodes, where the exhaustive exact search is the reference (287 solves); a
+    # fixed-step compass search from these starts needs 1,385 to 2,574
+    solver, beta, nodes = picking_model._equality, picking_model.beta_, np.array([0, 31, 64, 99])
+    reference = balancing.search_alpha(solver, beta, picking_demos, nodes)
+    assert reference.method == "exact"
+    error = balancing._ExactError(solver, beta, picking_demos, nodes)
+    start = np.array(start)
+    alpha, value = balancing._gauss_newton(error, start, error(start), 1e-4)
+    assert value <= reference.error * (1 + 1e-9)
+    np.testing.assert_allclose(alpha, reference.alpha, atol=1e-3)
+    assert alpha.sum() == pytest.approx(1.0) and np.all(alpha >= 0)
+    assert error.n_solved <= 60
