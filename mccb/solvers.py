@@ -524,7 +524,7 @@ class BoundedSolver:
         self._g = sum(w * c.g for w, c in zip(self.weights, self.costs))
         # the scaled gradient 2 sigma (H x - g) is H2 x - g2: one sparse product and one subtraction
         self._H2 = _for_products(2.0 * self._sigma * H)
-        self._H2_abs = _for_products(abs(2.0 * self._sigma * H))  # the size of H2 x's terms (rounding floor)
+        self._H2_abs = abs(self._H2)  # the size of H2 x's terms (the rounding floor), in H2's storage
         self._g2 = 2.0 * self._sigma * self._g
         self._const = float(sum(w * (c.m @ c.m) for w, c in zip(self.weights, self.costs)))
         # length scale of the box constraints (they are scaled to O(1)): the span of the first
