@@ -41,6 +41,7 @@ import numpy as np
 
 from mccb.output import atomic_path, write_text
 
+from sim.traces import encode_trace
 from sim.verdict_view import checks_of, failed_checks, format_check, format_value, robot_name, verdict_line
 
 __all__ = ["write_run_report", "write_benchmark_report", "run_page", "run_figures", "draw_run_figure", "scene_files",
@@ -147,12 +148,11 @@ def save_scene(folder: "str | Path | Any", scene: dict[str, Any], trace: dict[st
     folder = _folder(folder)
     names = scene_files(int(scene["scene"]))
     folder.write_text(names["json"], json.dumps(scene, indent=1) + "\n")
+    if trace_npz is None and trace is not None:
+        trace_npz = encode_trace(trace)
     if trace_npz is not None:
         with folder.file(names["trace"]) as tmp:
             tmp.write_bytes(trace_npz)
-    elif trace is not None:
-        with folder.file(names["trace"]) as tmp:
-            np.savez_compressed(tmp, **trace)
 
 
 # -- the run page ---------------------------------------------------------------------------
