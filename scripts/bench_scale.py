@@ -10,7 +10,9 @@ memory (tracemalloc: every numpy allocation) of
   solver rows below use;
 * ``fit(weights="auto")``: the default, the leave-one-out ensemble of
   :mod:`mccb.ensemble` at the GMM size its members choose (:mod:`mccb.components`:
-  |K| N paper fits on at most 100 nodes, then N + 1 at T);
+  |K| N paper fits on at most 100 nodes, then N + 1 at T), with the time of its
+  choice of K and of its encodings alone (EM and GMR, no alpha search) within it,
+  and at T = 10,000 the same fit on two processes;
 * ``reproduce`` with new via nodes (the banded factorisation included);
 * ``reproduce`` with bounds: a lower bound lifting the path between the picks by
   1 cm and ``max_step`` at 0.8 of the free path's largest step
@@ -45,8 +47,10 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 import mccb
+import mccb.model
 from mccb import metrics
 from mccb.constraints import Bounds
+from mccb.parallel import LocalExecutor
 from mccb.preprocessing import moving_average, resample
 from mccb.solvers import ConvexSolver
 from mccb.threads import single_threaded
@@ -71,6 +75,34 @@ def timed(fn, repeat: int, cpu_key: tuple[int, str] | None = None) -> tuple[floa
     if cpu_key is not None:
         CPU.setdefault(cpu_key[0], {})[cpu_key[1]] = statistics.median(cpus)
     return statistics.median(times), out
+
+
+class Attributed:
+    """Seconds spent in named functions of :mod:`mccb.model` while the block runs (wrapped in place).
+
+    ``fit_subsets`` as :mod:`mccb.model` calls it directly is the choice of K (its |K| N fits);
+    ``encode`` is every model's encoding (the GMMs' EM, GMR at every row, the cost terms).
+    """
+
+    def __init__(self, *names: str) -> None:
+        self.names, self.seconds, self.calls = names, dict.fromkeys(names, 0.0), dict.fromkeys(names, 0)
+
+    def __enter__(self) -> "Attributed":
+        self._saved = {n: getattr(mccb.model, n) for n in self.names}
+        for n, fn in self._saved.items():
+            def timed_call(*args, _n=n, _fn=fn, **kwargs):
+                t0 = time.perf_counter()
+                try:
+                    return _fn(*args, **kwargs)
+                finally:
+                    self.seconds[_n] += time.perf_counter() - t0
+                    self.calls[_n] += 1
+            setattr(mccb.model, n, timed_call)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for n, fn in self._saved.items():
+            setattr(mccb.model, n, fn)
 
 
 def peak_memory(fn) -> float:
@@ -128,6 +160,7 @@ def main() -> int:
     notes: list[str] = []
     ref_lines: list[str] = []
     ratios: dict[str, float] = {}
+    ens_parts: dict[int, tuple[float, float]] = {}  # T -> (choice of K, encodings) seconds of the default's fit
     for T in sizes:
         rep = 5 if T <= 1000 else 3 if T <= 3000 else 1
         via_nodes = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
@@ -137,7 +170,19 @@ def main() -> int:
         t_fit, model = timed(fit, max(1, rep // 2), (T, "fit"))
         m_fit = peak_memory(fit)
         fit_ens = lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes)  # noqa: E731
-        t_ens, _ = timed(fit_ens, 1, (T, "fit_ensemble"))
+        with Attributed("fit_subsets", "encode") as parts:
+            t_ens, ens = timed(fit_ens, 1, (T, "fit_ensemble"))
+        n_choice = len(ens.component_search_.candidates) * len(D)
+        notes.append(f"T={T}: the default's fit {t_ens:.3f} s: its choice of K ({n_choice} fits "
+                     f"on at most 100 nodes) {parts.seconds['fit_subsets']:.3f} s; its {parts.calls['encode']} "
+                     f"encodings alone (EM, GMR; no alpha search) {parts.seconds['encode']:.3f} s")
+        ens_parts[T] = (parts.seconds["fit_subsets"], parts.seconds["encode"])
+        if T == 10000:
+            with LocalExecutor(2) as pool:
+                t_pool, _ = timed(lambda: mccb.MCCB(weights="auto", random_state=0).fit(
+                    D, via_nodes=via_nodes, executor=pool), 1)
+            ref_lines.append(f"  fit(weights='auto') on two processes (executor=LocalExecutor(2)), T=10000: "
+                             f"{t_pool:.3f} s against {t_ens:.3f} s in one")
         m_ens = peak_memory(fit_ens)
         start, goal = D[0, 0], D[0, -1]
         new_via = {round(0.5 * (T - 1)): D[1, round(0.5 * (T - 1))]}
@@ -236,6 +281,12 @@ def main() -> int:
               f"fit(weights='paper') {times['fit'][k]:.3f} s (target < 2 s: {'met' if fit_ok else 'MISSED'}), "
               f"fit(weights='auto'), the ensemble, {times['fit_ensemble'][k]:.3f} s "
               f"(target < 2 s: {'met' if ens_ok else 'MISSED'})")
+        if not ens_ok and 100 in sizes:
+            k0 = sizes.index(100)
+            print(f"  the 2 s at T=10,000 is below the default's own cost at T=100 in this run "
+                  f"({times['fit_ensemble'][k0]:.3f} s, of which its choice of K, the same at any T, "
+                  f"{ens_parts[100][0]:.3f} s); at T=10,000 its 37 encodings alone, with no alpha search, "
+                  f"took {ens_parts[10000][1]:.3f} s")
     ok &= ratios.get("bounded", 10) >= 10 and ratios.get("batch", 1000) >= 1000
     load1 = os.getloadavg()
     print(f"  load average at the end {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
