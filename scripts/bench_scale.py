@@ -160,7 +160,7 @@ def main() -> int:
     notes: list[str] = []
     ref_lines: list[str] = []
     ratios: dict[str, float] = {}
-    ens_parts: dict[int, tuple[float, float]] = {}  # T -> (choice of K, encodings) seconds of the default's fit
+    ens_parts: dict[int, tuple[float, float, int]] = {}  # T -> the default's fit: choice of K s, encodings s, count
     for T in sizes:
         rep = 5 if T <= 1000 else 3 if T <= 3000 else 1
         via_nodes = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
@@ -176,7 +176,7 @@ def main() -> int:
         notes.append(f"T={T}: the default's fit {t_ens:.3f} s: its choice of K ({n_choice} fits "
                      f"on at most 100 nodes) {parts.seconds['fit_subsets']:.3f} s; its {parts.calls['encode']} "
                      f"encodings alone (EM, GMR; no alpha search) {parts.seconds['encode']:.3f} s")
-        ens_parts[T] = (parts.seconds["fit_subsets"], parts.seconds["encode"])
+        ens_parts[T] = (parts.seconds["fit_subsets"], parts.seconds["encode"], parts.calls["encode"])
         if T == 10000:
             with LocalExecutor(2) as pool:
                 t_pool, _ = timed(lambda: mccb.MCCB(weights="auto", random_state=0).fit(
@@ -285,7 +285,7 @@ def main() -> int:
             k0 = sizes.index(100)
             print(f"  the 2 s at T=10,000 is below the default's own cost at T=100 in this run "
                   f"({times['fit_ensemble'][k0]:.3f} s, of which its choice of K, the same at any T, "
-                  f"{ens_parts[100][0]:.3f} s); at T=10,000 its 37 encodings alone, with no alpha search, "
+                  f"{ens_parts[100][0]:.3f} s); at T=10,000 its {ens_parts[10000][2]} encodings alone, with no alpha search, "
                   f"took {ens_parts[10000][1]:.3f} s")
     ok &= ratios.get("bounded", 10) >= 10 and ratios.get("batch", 1000) >= 1000
     load1 = os.getloadavg()
