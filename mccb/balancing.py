@@ -276,10 +276,8 @@ def _gauss_newton(error: _ExactError, alpha: np.ndarray, fx: float, tolerance: f
                   max_iter: int = 30) -> tuple[np.ndarray, float]:
     """Damped Gauss-Newton steps on the simplex from ``alpha``, on exact sensitivities.
 
-    For demonstration j, :math:`\\partial x_j / \\partial w_i = H_{FF}^{-1} (g_i - H_i x_j)_F`
-    (differentiating :math:`H_{FF}(w) z_j = (g(w) - H(w) e_j)_F`), one banded solve with
-    C N right-hand sides on the factor of the exact evaluation; with
-    :math:`S_{ij} = \\partial x_j / \\partial \\alpha_i` (w = alpha / beta) the error is modelled as
+    With :math:`S_{ij} = \\partial x_j / \\partial \\alpha_i` from :func:`sensitivities` (one banded
+    solve on the factor of the exact evaluation), the error is modelled as
     :math:`\\mathrm{SSE} + 2 b^\\top\\Delta + \\Delta^\\top G \\Delta`,
     :math:`b_i = \\sum_j S_{ij}^\\top (x_j - d_j)`, :math:`G = \\sum_j S_j^\\top S_j` (Levenberg-Marquardt
     damped), minimised on the simplex exactly (:func:`_simplex_qp`). Stops when a step is
