@@ -45,9 +45,10 @@ demonstrations (members of 5 and 6), and members of two or three demonstrations
 estimate their GMMs' spread from too few samples (with 3 pressing demonstrations
 from ``mccb sim demonstrate``, the ensemble failed a new scene the paper's model
 passed). Fitting costs |K| N + 1 paper fits (31 for six demonstrations and the five
-candidate sizes: 1.72 s at 100 nodes, 1.18 s on two cores with
-``fit(..., executor=LocalExecutor(2))``, by ``scripts/bench_core.py`` on one machine; 2.85 s and
-2.00 s on a slower one); at a fixed ``n_components`` it costs N + 1 (0.45 s; 0.71 s).
+candidate sizes: 2.51 s at 100 nodes, 1.60 s on two cores with
+``fit(..., executor=LocalExecutor(2))``, by ``scripts/bench_core.py``; 1.72 s to 2.98 s on one
+core as the machine's speed drifted between sessions); at a fixed ``n_components`` it costs
+N + 1 (0.48 s).
 """
 
 from __future__ import annotations

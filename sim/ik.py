@@ -24,8 +24,8 @@ configuration (:class:`ConstantVelocityLimit`) are stacked once; and
 ``daqp.solve`` gets the arrays qpsolvers would give it. The operations are the same
 ones in the same order, so the step is **equal bit for bit** to ``mink.solve_ik(...,
 "daqp", ...)`` (``tests/test_ik.py`` checks it on random configurations, with the
-collision rows active and not); the tracker's IK plan is about 1.5x faster with it
-(``scripts/bench_sim.py``: 133 against 207 us a control tick on the embedded Panda, the
+collision rows active and not); the tracker's IK plan is 1.5x to 1.7x faster with it
+(``scripts/bench_sim.py``: 142 against 238 us a control tick on the embedded Panda, the
 tick's kinematics included).
 The one thing left out is ``Configuration.check_limits``, which with mink's default
 ``safety_break=False`` only writes a debug log line.
