@@ -178,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     worker process (:mod:`mccb.parallel`): the same numbers, and no oversubscription, on a
     busy machine.
     """
-    from mccb.parallel import single_threaded
+    from mccb.threads import single_threaded
 
     with single_threaded():
         return _dispatch(argv)

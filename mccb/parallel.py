@@ -7,7 +7,7 @@ returns the results **in task order** whatever the order in which they finish;
 * :class:`LocalExecutor` -- ``workers`` processes on this machine (1: in this
   process). The pool is kept for the executor's lifetime, so a worker process
   serves many tasks and what it caches (e.g. the sim's robot and tracker, see
-  :mod:`sim.worker`) is built once per process.
+  :mod:`sim.jobs.worker`) is built once per process.
 * :class:`RayExecutor` -- the same tasks as Ray tasks (``pip install "mccb[ray]"``),
   on a local Ray instance or on the cluster at ``address``. Ray is imported only
   when this executor is made.
@@ -32,13 +32,14 @@ from __future__ import annotations
 import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Iterable, Protocol, Sequence, TypeVar, runtime_checkable
 
 from mccb.exceptions import InvalidInputError
-from mccb.threads import single_threaded  # re-exported: the one way mccb pins thread pools
+from mccb.threads import single_threaded
 from mccb.validation import check_positive_int
 
-__all__ = ["run_ordered", "default_workers", "all_cores", "pinned", "single_threaded", "Executor",
+__all__ = ["run_ordered", "default_workers", "all_cores", "pinned", "Executor", "ExecutorSpec",
            "LocalExecutor", "RayExecutor", "make_executor", "check_executor", "EXECUTORS", "ExecutorUnavailableError"]
 
 T = TypeVar("T")
@@ -331,3 +332,35 @@ def run_ordered(
     workers = default_workers() if workers is None else check_positive_int(workers, "workers")
     with LocalExecutor(max(1, min(workers, len(tasks)))) as executor:
         return executor.map(func, tasks, on_done)
+
+
+@dataclass(frozen=True)
+class ExecutorSpec:
+    """Where a job's tasks run, as one setting: ``kind`` (:data:`EXECUTORS`), ``workers``, Ray's ``address``.
+
+    What the command line's ``--executor``, ``--workers`` and ``--address`` say, carried as one object
+    down to the code that makes the executor. :meth:`check` raises what :meth:`make` would, before a
+    job's long steps start.
+
+    >>> ExecutorSpec("local", workers=1000).capped(3).workers
+    3
+    """
+
+    kind: str = "local"
+    workers: int | None = None
+    address: str | None = None
+
+    def check(self) -> "ExecutorSpec":
+        """Raise :class:`InvalidInputError` (or :class:`ExecutorUnavailableError`) for a bad spec; return it."""
+        check_executor(self.kind, self.workers, self.address)
+        return self
+
+    def capped(self, n_tasks: int) -> "ExecutorSpec":
+        """This spec with at most ``n_tasks`` workers (and at least 1), when it names a count."""
+        if self.workers is None:
+            return self
+        return replace(self, workers=max(1, min(int(self.workers), int(n_tasks))))
+
+    def make(self, start_method: str | None = None, preload: Sequence[str] = ()) -> Executor:
+        """The executor (:func:`make_executor`); the caller closes it (it is a context manager)."""
+        return make_executor(self.kind, self.workers, self.address, start_method, preload)

@@ -39,10 +39,19 @@ ROOT = Path(__file__).resolve().parents[1]
 RUN = r"""
 import json, sys, time
 sys.path.insert(0, {path!r})
-from sim.pipeline import run_skill
+try:  # this tree: a run is described by its RunConfig
+    from mccb.parallel import ExecutorSpec
+    from sim.jobs.run import RunConfig, run_skill
+    def job():
+        return run_skill(RunConfig("picking", n_scenes={scenes}, seed=0, out={out!r}, video="none", force=True,
+                                   executor=ExecutorSpec(workers={workers})))
+except ImportError:  # an older tree (the serial reference): its keyword form
+    from sim.pipeline import run_skill
+    def job():
+        return run_skill("picking", n_scenes={scenes}, seed=0, out={out!r}, video="none", force=True)
 def main():
     t = time.perf_counter()
-    r = run_skill("picking", n_scenes={scenes}, seed=0, out={out!r}, video="none", force=True{extra})
+    r = job()
     print(json.dumps({{"wall": time.perf_counter() - t}}))
 if __name__ == "__main__":
     main()
@@ -51,21 +60,22 @@ if __name__ == "__main__":
 SWEEP = r"""
 import json, sys, time
 sys.path.insert(0, {path!r})
-from mccb.parallel import LocalExecutor, RayExecutor
-from sim.benchmark import benchmark
-from sim.worker import make_sim_executor
+from mccb.parallel import ExecutorSpec, RayExecutor
+from sim.jobs.benchmark import BenchmarkConfig, benchmark
+from sim.jobs.worker import make_sim_executor
 def noop(x):
     return x
 def main():
     t0 = time.perf_counter()
-    ex = RayExecutor(num_cpus={workers}) if {ray!r} else make_sim_executor("local", {workers})
+    ex = RayExecutor(num_cpus={workers}) if {ray!r} else make_sim_executor(ExecutorSpec("local", {workers}))
     started = time.perf_counter() - t0
     t = time.perf_counter()
     ex.map(noop, list(range(400)))
     noop_s = (time.perf_counter() - t) / 400
     t = time.perf_counter()
-    rows = benchmark(skills=["picking", "pressing"], methods=["mccb", "uniform", "cartesian", "promp", "dmp"],
-                     n_scenes={scenes}, seed=0, executor=ex)
+    config = BenchmarkConfig(skills=["picking", "pressing"], methods=["mccb", "uniform", "cartesian", "promp", "dmp"],
+                             n_scenes={scenes}, seed=0)
+    rows = benchmark(config, executor=ex)
     wall = time.perf_counter() - t
     ex.close()
     print(json.dumps({{"start": started, "noop": noop_s, "wall": wall, "rows": [list(map(str, r.__dict__.values())) for r in rows]}}))
@@ -128,8 +138,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench-parallel-") as tmp:
         tmp = Path(tmp)
         old = extract(args.old, tmp)
-        variants = {"old serial": (str(old), ""), "pool, 1 worker": (str(ROOT), ", workers=1"),
-                    "pool, 2 workers": (str(ROOT), ", workers=2")}
+        variants = {"old serial": (str(old), 1), "pool, 1 worker": (str(ROOT), 1), "pool, 2 workers": (str(ROOT), 2)}
         walls: dict[str, list[float]] = {k: [] for k in variants}
         cpus: dict[str, list[float]] = {k: [] for k in variants}
         print(f"\n1. mccb run picking --scenes {args.scenes} --video none (wall s, learn included, imports not)")
@@ -138,9 +147,9 @@ def main() -> None:
             # next to each other, in turn first (ABBA), as their ratio is the target
             order = (["old serial", "pool, 2 workers"] if r % 2 == 0 else ["pool, 2 workers", "old serial"])
             for name in order + ["pool, 1 worker"]:
-                path, extra = variants[name]
+                path, workers = variants[name]
                 out = tmp / name.replace(" ", "_").replace(",", "")
-                res = run_child(RUN.format(path=path, scenes=args.scenes, out=str(out), extra=extra))
+                res = run_child(RUN.format(path=path, scenes=args.scenes, out=str(out), workers=workers))
                 walls[name].append(res["wall"])
                 cpus[name].append(res["cpu"])
                 print(f"   round {r + 1}  {name:<16} {res['wall']:7.1f} s   CPU {res['cpu']:6.1f} s   ({res['load']})")

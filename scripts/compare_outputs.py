@@ -58,7 +58,7 @@ FULL_COMMANDS: tuple[tuple[str, ...], ...] = COMMANDS + (
 TIMING_JSON_KEYS = frozenset({"timings_s", "wall_time_s", "seconds"})
 #: Text written with a wall time in it: the pattern, and what it is replaced by.
 TIMING_PATTERNS: tuple[tuple[re.Pattern[str], str], ...] = (
-    (re.compile(r"[Ww]all time [0-9.]+ s"), "wall time <t> s"),
+    (re.compile(r"[Ww]all time:? [0-9.]+ s"), "wall time <t> s"),
     (re.compile(r"total [0-9.]+ s"), "total <t> s"),
     (re.compile(r"(\"|')?(total|learn|load|reproduce|simulate|demonstrate|wall_time_s|seconds)(\"|')?: [0-9.]+"),
      r"\2: <t>"),
@@ -117,10 +117,11 @@ def _mask_json(value):
     return value
 
 
-def _normalised(path: Path, tree: Path | None = None) -> bytes:
+def _normalised(path: Path, trees: tuple[Path | None, ...] = ()) -> bytes:
     data = path.read_bytes()
-    if tree is not None:  # the tree's own files (the robot model's path) are named by where it lies
-        data = data.replace(str(tree).encode(), b"<tree>")
+    for tree in trees:  # the trees' own files (the robot model's path) are named by where they lie
+        if tree is not None:
+            data = data.replace(str(tree).encode(), b"<tree>")
     if path.suffix == ".json":
         try:
             return json.dumps(_mask_json(json.loads(data)), sort_keys=False, indent=1).encode()
@@ -148,7 +149,7 @@ def compare_folders(a: Path, b: Path, trees: tuple[Path | None, Path | None] = (
     problems = [f"only in {a.name}: {n}" for n in sorted(set(fa) - set(fb))]
     problems += [f"only in {b.name}: {n}" for n in sorted(set(fb) - set(fa))]
     for name in sorted(set(fa) & set(fb)):
-        if _normalised(fa[name], trees[0]) != _normalised(fb[name], trees[1]):
+        if _normalised(fa[name], trees) != _normalised(fb[name], trees):
             problems.append(f"differs: {name}")
     return problems
 

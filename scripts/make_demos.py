@@ -14,7 +14,7 @@ import argparse
 import time
 from pathlib import Path
 
-from sim.demonstrator import Demonstrator
+from sim.jobs.demonstrator import Demonstrator
 from sim.skills import registry
 
 

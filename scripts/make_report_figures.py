@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--docs", default=str(ROOT / "docs" / "report"))
     ap.add_argument("--rail-dir", default=os.environ.get("MCCB_RAIL_DIR", str(ROOT.parent / "shared" / "data" / "rail")))
     args = ap.parse_args(argv)
-    from sim.cli import main as sim_main
+    from mccb.cli import main as sim_main
 
     out, docs = Path(args.out), Path(args.docs)
     docs.mkdir(parents=True, exist_ok=True)

@@ -35,8 +35,8 @@ def main() -> None:
     X, via = layout.scripted_path(100)
     with tempfile.TemporaryDirectory() as tmp:
         video = Path(tmp) / "pick.mp4"
-        result = sim.track(X, layout=layout, via_nodes=via, duration=6.0, robot=args.robot, video=video,
-                           camera=args.camera, width=480, height=360)
+        settings = sim.RolloutSettings(robot=args.robot, camera=args.camera, width=480, height=360)
+        result = sim.track(X, layout=layout, via_nodes=via, duration=6.0, settings=settings, video=video)
         frames = iio.imread(video)
     t_pick = result.report["via_points"][1]["time_s"]
     k = min(len(frames) - 1, int(round(t_pick * 30)) + 8)

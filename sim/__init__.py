@@ -1,15 +1,23 @@
 """sim: validate Cartesian reproductions on a Franka Panda in headless MuJoCo.
 
-The pieces, each usable on its own:
+The package is split into rooms, each a folder; imports run downhill only, in this order:
 
-* :func:`sim.track` — one call: lay out a skill's scene, track a ``(T, 3)`` trajectory
-  with the Panda, check via points and the task, optionally render a video;
-* :mod:`sim.skills` — the skills (``picking``, ``pressing``, ``pushing``): their task
-  frames and scene layouts (:class:`~sim.skills.PickingLayout`, ...), which can be built
-  from explicit prop positions or inferred from a trajectory;
-* :class:`sim.scene.Scene` — the MuJoCo scene (table, lights, cameras, robot, props);
-* :class:`sim.tracker.Tracker` — mink differential IK + position servos + physics;
-* :class:`sim.render.VideoRenderer` — offscreen rendering with path overlays to MP4.
+==================  ================================================================
+room                what it is about
+==================  ================================================================
+``sim.robot``       finding and preparing an arm model: adapters, MJCF surgery, Franka's limits
+``sim.scene``       the MuJoCo world: arena (table, lights, cameras), robot, props, the scene cache
+``sim.control``     timing a path, differential IK (mink), servos, physics stepping, contacts
+``sim.skills``      what a task is: layouts, props, monitors, and the variations of new scenes
+``sim.verdict``     the checks (a registry), their limits, one rollout's report
+``sim.report``      what a person looks at: report.html, figures, traces, videos
+``sim.api``         the one-call API: :func:`sim.track`, :class:`sim.RolloutSettings`, :class:`sim.Video`
+``sim.jobs``        the jobs a user starts and their settings: run, benchmark, demonstrate
+``sim.commands``    the command line, one module a command
+==================  ================================================================
+
+``sim.exceptions`` holds every exception type (one tree with :mod:`mccb.exceptions`); ``sim.gl``
+picks the headless OpenGL backend before MuJoCo loads.
 
 Scenes from explicit prop positions (what a demonstrator that randomises scenes needs)::
 
@@ -29,15 +37,23 @@ because rendering is headless.
 from __future__ import annotations
 
 from sim.gl import USER_GL  # noqa: F401 - sets MUJOCO_GL=egl unless the user chose a backend
+from sim.moved import install as _install_moved
 
-__all__ = ["TrackResult", "track"]
+_install_moved()  # earlier releases' module paths (sim.limits, sim.tracker, ...), deprecated
+
+#: The public names of the top level, by the module that holds them (imported when first used).
+_LAZY = {"track": "sim.api", "TrackResult": "sim.api", "Simulator": "sim.api", "RolloutSettings": "sim.api",
+         "Video": "sim.api", "Limits": "sim.verdict.limits", "plan_scenes": "sim.jobs.planning",
+         "load_demonstrations": "sim.jobs.demonstrations"}
+
+__all__ = list(_LAZY)
 
 
 def __getattr__(name: str):
     # Lazy: ``import sim.exceptions`` (or the CLI's argument checks) should not pay for
     # importing MuJoCo, dm_control and mink.
-    if name in __all__:
-        from sim import api
+    if name in _LAZY:
+        import importlib  # deferred: only when a public name is first used
 
-        return getattr(api, name)
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'sim' has no attribute {name!r}")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.cli import main
+from mccb.cli import main
 
 pytestmark = pytest.mark.slow
 

@@ -126,9 +126,9 @@ def test_sim_errors_are_mccb_errors():
     from sim import exceptions
 
     assert issubclass(exceptions.SimError, mccb.MCCBError)
-    assert issubclass(exceptions.InvalidInputError, mccb.InvalidInputError)
+    assert issubclass(exceptions.SimInputError, mccb.InvalidInputError)
     for name in ("InvalidTrajectoryError", "InvalidViaNodesError", "UnknownSkillError", "UnknownCameraError",
-                 "InvalidLayoutError", "RobotModelError"):
+                 "InvalidLayoutError", "RobotModelError", "InvalidLimitsError"):
         cls = getattr(exceptions, name)
         assert issubclass(cls, mccb.InvalidInputError) and issubclass(cls, ValueError)
     assert issubclass(exceptions.RenderingUnavailableError, mccb.MCCBError)

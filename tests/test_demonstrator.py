@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import mccb
-from sim.demonstrator import Demonstrator, min_jerk
-from sim.skill_data import embedded_path, load_demonstrations
+from sim.jobs.demonstrator import Demonstrator, min_jerk
+from sim.jobs.demonstrations import embedded_path, load_demonstrations
 
 #: The via nodes the shipped demonstrations were recorded with (the paper's picking nodes;
 #: pressing's first press and pushing's descent behind the lid), written out, not derived.

@@ -26,8 +26,14 @@ from mccb.evaluation import (
     run_skill,
     run_tasks,
 )
-from mccb.evaluation.cli import main as evaluate_main
+from mccb.cli import main as _mccb_main
 from mccb.evaluation.protocol import constraints_of, load_demonstrations
+
+
+def evaluate_main(argv):
+    """``mccb evaluate`` with the arguments after ``evaluate``."""
+    return _mccb_main(["evaluate", *argv])
+
 
 SHAPES = ("Angle", "Sshape")
 OTHER_PRESETS = ("cartesian", "tangent", "laplacian", "uniform")

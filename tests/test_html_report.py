@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from sim.cli import main
-from sim.html_report import scene_files, write_run_report
-from sim.verdict_view import checks_of, first_failed, verdict_line
+from mccb.cli import main
+from sim.report.files import scene_files
+from sim.report.html import write_run_report
+from sim.verdict.checks import checks_of, first_failed, verdict_line
 
 LINK = re.compile(r'(?:href|src)="([^"]+)"')
 
@@ -76,7 +77,7 @@ def test_verdict_comes_first_and_each_scene_has_a_row_with_its_checks(picking_ru
 def test_trace_forces_agree_with_the_report(picking_run):
     import numpy as np
 
-    from sim.traces import load_trace
+    from sim.report.traces import load_trace
 
     out, _, _ = picking_run
     report = json.loads((out / "report.json").read_text())
@@ -101,7 +102,7 @@ def test_page_with_named_checks_shows_the_failed_check_value_and_limit(picking_r
     shutil.copytree(out, run)
     report = json.loads((run / "report.json").read_text())
     rep = report["scenes"][1]["report"]
-    rep["checks"] = [  # the names and units of mccb.sim.report/2 (sim.verdict)
+    rep["checks"] = [  # the names and units of mccb.sim.report/2 (sim.verdict.checks)
         {"name": "task_success", "value": 1, "limit": 1, "passed": True},
         {"name": "via_points", "value": rep["via_points"][0]["min_distance_m"], "limit": 0.01, "passed": True},
         {"name": "tracking_error", "value": 0.0512, "limit": 0.02, "passed": False},
@@ -124,7 +125,7 @@ def test_page_with_named_checks_shows_the_failed_check_value_and_limit(picking_r
 
 
 def test_figures_draw_the_limits_a_report_names():
-    from sim.figures import limit_of
+    from sim.report.figures import limit_of
 
     rep = {"checks": [{"name": "tracking_error", "value": 0.01, "limit": 0.02, "passed": True},
                       {"name": "contact_force", "value": 5.0, "limit": 20, "passed": True},

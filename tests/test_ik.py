@@ -1,4 +1,4 @@
-"""sim.ik.IKStep is mink.solve_ik's step, bit for bit, on the tracker's own IK problem."""
+"""sim.control.ik.IKStep is mink.solve_ik's step, bit for bit, on the tracker's own IK problem."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import mink
 import numpy as np
 import pytest
 
-from sim.ik import IKStep
-from sim.scene import Scene
-from sim.tracker import Tracker
+from sim.control.ik import IKStep
+from sim.scene.scene import Scene
+from sim.control.tracker import Tracker
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_the_step_equals_mink_solve_ik_bit_for_bit_with_and_without_the_table_ro
 
 
 def test_a_whole_plan_equals_one_made_with_mink_solve_ik(tracker):
-    from sim.trajectory import TimedTrajectory
+    from sim.control.trajectory import TimedTrajectory
 
     X = np.stack([np.linspace(0.35, 0.6, 40), np.linspace(-0.2, 0.2, 40), 0.04 + 0.2 * np.sin(np.linspace(0, 3, 40))], 1)
     trajectory = TimedTrajectory(X, duration=2.0)

@@ -1,10 +1,12 @@
-"""The layers hold: no import circles among mccb/ and sim/ modules, and the core never imports sim.
+"""The layers hold: imports run downhill through the rooms, never in a circle, and the core never imports sim.
 
 Static, over the source files (``ast``), so it sees every module whether or not a test imports it.
-Two strengths: imports that run when a module is imported (module level, outside ``if
-TYPE_CHECKING:``) must form no circle at all, and neither may they counting function-local
-imports too (:data:`KNOWN_DEFERRED_CIRCLES` is empty; an entry there would need a reason).
-For the rule "mccb never imports sim" every import counts, wherever it is.
+Imports that run when a module is imported (module level, outside ``if TYPE_CHECKING:``) must
+form no circle at all, and neither may they counting function-local imports too
+(:data:`KNOWN_DEFERRED_CIRCLES` is empty; an entry there would need a reason). The layering is
+stronger: every import, wherever it is, goes from a room to the same room or one below it
+(:data:`SIM_ROOMS`, :data:`MCCB_LAYERS`). For the rule "mccb never imports sim" every import
+counts, wherever it is.
 """
 
 from __future__ import annotations
@@ -169,3 +171,55 @@ def test_every_source_compiles_without_warnings():
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             compile(path.read_text(encoding="utf-8"), str(path), "exec")
+
+
+#: sim's rooms, lowest first: a module may import from its own room and the rooms below it only.
+#: (``sim`` itself, the package's ``__init__``, names the top-level API lazily and sits above all.)
+SIM_ROOMS = ("sim.gl", "sim.exceptions", "sim.moved", "sim.robot", "sim.scene", "sim.control", "sim.skills",
+             "sim.verdict", "sim.report", "sim.api", "sim.jobs", "sim.commands")
+#: The core's layers, lowest first: the foundations every module uses, the library, the paper's
+#: evaluation, and the command line.
+MCCB_LAYERS = (("mccb.exceptions", "mccb.threads", "mccb.validation"), ("mccb",), ("mccb.evaluation",),
+               ("mccb.commands", "mccb.cli"))
+
+
+def _room(module: str, rooms) -> int | None:
+    """The index of the room (or layer) holding ``module``: its longest matching prefix."""
+    best, index = -1, None
+    for i, names in enumerate(rooms):
+        for name in (names,) if isinstance(names, str) else names:
+            if (module == name or module.startswith(name + ".")) and len(name) > best:
+                best, index = len(name), i
+    return index
+
+
+def _upward(graph: dict[str, set[str]], top: str, rooms) -> list[str]:
+    return sorted(f"{m} -> {t}" for m, targets in graph.items() if m.split(".")[0] == top and m != top
+                  for t in targets if t.split(".")[0] == top and t != top
+                  and _room(t, rooms) is not None and _room(m, rooms) is not None
+                  and _room(t, rooms) > _room(m, rooms))
+
+
+def test_every_sim_module_lives_in_a_room_and_imports_only_downhill():
+    graph = _graph(top_level_only=False)
+    homeless = sorted(m for m in graph if m.startswith("sim.") and _room(m, SIM_ROOMS) is None)
+    assert homeless == []
+    assert _upward(graph, "sim", SIM_ROOMS) == []
+
+
+def test_the_core_imports_only_downhill():
+    graph = _graph(top_level_only=False)
+    assert _upward(graph, "mccb", MCCB_LAYERS) == []
+
+
+def test_the_layering_check_finds_an_upward_import():
+    assert _upward({"sim.robot.model": {"sim.jobs.run"}, "sim.jobs.run": {"sim.robot.model"}}, "sim",
+                   SIM_ROOMS) == ["sim.robot.model -> sim.jobs.run"]
+    assert _room("sim.verdict.checks", SIM_ROOMS) > _room("sim.skills.base", SIM_ROOMS)
+
+
+def test_at_most_six_modules_sit_directly_in_sim():
+    direct = sorted(p.name for p in (ROOT / "sim").glob("*.py"))
+    assert len(direct) <= 6, direct
+    rooms = sorted(p.name for p in (ROOT / "sim").iterdir() if (p / "__init__.py").is_file())
+    assert rooms == sorted(r.split(".")[1] for r in SIM_ROOMS if (ROOT / r.replace(".", "/")).is_dir())

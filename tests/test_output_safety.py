@@ -347,7 +347,7 @@ def test_a_failure_after_learning_leaves_no_half_run(tmp_path, capsys, monkeypat
     def broken_track(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(sim.api, "track", broken_track)  # the disk fills up at the first scene
+    monkeypatch.setattr(sim.api.Simulator, "track", broken_track)  # the disk fills up at the first scene
     assert main(["run", "pushing", "--scenes", "1", "--out", str(out)]) == 2
     assert "No space left on device" in _one_line(capsys)
     assert _snapshot(out) == mine  # skill.npz, written before the scene, was removed again

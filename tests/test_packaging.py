@@ -128,7 +128,7 @@ def test_the_wheel_works_from_any_directory(tmp_path):
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     env = {**os.environ, "PYTHONPATH": str(target)}
-    code = ("import mccb, sim.resources, pathlib, sys; from mccb.cli import commands; "
+    code = ("import mccb, sim.robot.assets, pathlib, sys; from mccb.cli import commands; "
             f"assert pathlib.Path(mccb.__file__).is_relative_to({str(target)!r}), mccb.__file__; "
             "print(sorted(' '.join(w) for w in commands())); print(mccb.__version__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=elsewhere, env=env,

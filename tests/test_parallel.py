@@ -11,13 +11,15 @@ import pytest
 from mccb.cli import main
 from mccb.exceptions import InvalidInputError
 from mccb.parallel import ExecutorUnavailableError, LocalExecutor, make_executor, run_ordered
-from sim.api import track
-from sim.pipeline import learn_skill, reproduce_in_scene, run_skill
-from sim.randomize import random_layouts
-from sim.scene import Scene
-from sim.skill_data import load_demonstrations
-from sim.tracker import Tracker
-from sim.worker import SceneTask, track_scene
+from mccb.parallel import ExecutorSpec
+from sim.api import Simulator, track
+from sim.control.tracker import Tracker
+from sim.jobs.config import RunConfig
+from sim.jobs.demonstrations import load_demonstrations
+from sim.jobs.run import learn_skill, reproduce_in_scene, run_skill
+from sim.jobs.worker import SceneTask, track_scene
+from sim.scene.scene import Scene
+from sim.skills.variations import random_layouts
 
 
 def _fails_on_two(x: int) -> int:
@@ -75,7 +77,8 @@ def _without_timings(path):
 
 def test_run_report_is_identical_for_one_and_two_workers(tmp_path):
     for workers in (1, 2):
-        run_skill("pressing", n_scenes=4, seed=7, out=tmp_path / f"w{workers}", video="none", workers=workers)
+        run_skill(RunConfig("pressing", n_scenes=4, seed=7, out=tmp_path / f"w{workers}", video="none",
+                            executor=ExecutorSpec(workers=workers)))
     assert _without_timings(tmp_path / "w1") == _without_timings(tmp_path / "w2")
     assert (tmp_path / "w1" / "report.json").read_text().split('"timings_s"')[0] == \
         (tmp_path / "w2" / "report.json").read_text().split('"timings_s"')[0]
@@ -87,12 +90,13 @@ def test_a_reused_tracker_gives_the_same_rollout_as_a_new_one():
     first, second = random_layouts(data.layout, 2, seed=4)
     X2, _ = reproduce_in_scene(model, second, data.via_nodes)
     fresh = track(X2, layout=second, via_nodes=data.via_nodes, duration=data.duration).report
-    tracker = Tracker(Scene(None))
+    simulator = Simulator()
     X1, _ = reproduce_in_scene(model, first, data.via_nodes)
-    track(X1, layout=first, via_nodes=data.via_nodes, duration=data.duration, tracker=tracker)  # another scene first
-    reused = track(X2, layout=second, via_nodes=data.via_nodes, duration=data.duration, tracker=tracker)
+    simulator.track(X1, layout=first, via_nodes=data.via_nodes, duration=data.duration)  # another scene first
+    reused = simulator.track(X2, layout=second, via_nodes=data.via_nodes, duration=data.duration)
     assert reused.report == fresh
-    assert reused.scene is tracker.scene  # the tracker now drives the new scene
+    (tracker,) = simulator._trackers.values()  # one robot, one tracker: reused, and driving the new scene
+    assert reused.scene is tracker.scene and simulator.scenes.n_reposed == 1
     outcome = track_scene(SceneTask(X=X2, layout=second, via_nodes=tuple(data.via_nodes), duration=data.duration))
     assert outcome.report == fresh and outcome.video_bytes is None
 
@@ -107,7 +111,7 @@ def test_filmed_scene_in_a_pool_writes_the_same_video_and_report_as_in_process(t
     reports = {}
     for workers in (1, 2):  # 1 first: the test process renders, so the pool must not fork its GL context
         out = tmp_path / f"w{workers}"
-        run_skill("pushing", n_scenes=2, seed=1, out=out, video="first", workers=workers)
+        run_skill(RunConfig("pushing", n_scenes=2, seed=1, out=out, video="first", executor=ExecutorSpec(workers=workers)))
         reports[workers] = _without_timings(out)
         assert reports[workers]["videos"] == ["scene_00.mp4"]
         assert reports[workers]["scenes"][0]["report"]["video"] == str(out / "scene_00.mp4")
@@ -118,9 +122,9 @@ def test_filmed_scene_in_a_pool_writes_the_same_video_and_report_as_in_process(t
 
 
 def test_incremental_path_overlay_draws_the_same_frames_as_a_full_redraw(monkeypatch):
-    import sim.render as render
-    from sim.render import VideoRenderer
-    from sim.trajectory import TimedTrajectory
+    import sim.report.video as render
+    from sim.report.video import VideoRenderer
+    from sim.control.trajectory import TimedTrajectory
 
     monkeypatch.setattr(render, "MAX_PATH_SEGMENTS", 6)  # reach the thinning of a long path
     scene = Scene()

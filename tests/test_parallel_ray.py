@@ -11,8 +11,10 @@ import ray  # in the test extra: pip install -e ".[test]"
 from mccb.exceptions import InvalidInputError
 from mccb.parallel import RayExecutor
 from mccb.validation import check_positive_int
-from sim.benchmark import benchmark
-from sim.pipeline import run_skill
+from mccb.parallel import ExecutorSpec
+from sim.jobs.benchmark import benchmark
+from sim.jobs.config import BenchmarkConfig, RunConfig
+from sim.jobs.run import run_skill
 
 pytestmark = pytest.mark.slow
 
@@ -39,9 +41,10 @@ def test_ray_runs_tasks_in_order_and_raises_the_tasks_own_error(ray_executor):
 
 def test_mccb_run_on_ray_writes_the_same_report_and_video_as_the_local_pool(tmp_path, ray_executor):
     texts = {}
-    for name, executor, workers in (("local", "local", 1), ("ray", ray_executor, None)):
+    for name, executor in (("local", None), ("ray", ray_executor)):
         out = tmp_path / name
-        run_skill("picking", n_scenes=3, seed=2, out=out, video="first", workers=workers, executor=executor)
+        config = RunConfig("picking", n_scenes=3, seed=2, out=out, video="first", executor=ExecutorSpec(workers=1))
+        run_skill(config, executor=executor)
         texts[name] = (out / "report.json").read_text().split('"timings_s"')[0].replace(str(out), "OUT")
     assert texts["local"] == texts["ray"]
     assert json.loads((tmp_path / "ray" / "report.json").read_text())["videos"] == ["scene_00.mp4"]
@@ -49,5 +52,6 @@ def test_mccb_run_on_ray_writes_the_same_report_and_video_as_the_local_pool(tmp_
 
 
 def test_benchmark_on_ray_gives_the_local_pools_rows(ray_executor):
-    kwargs = dict(skills=["pressing"], methods=["mccb", "dmp"], n_scenes=2, seed=3)
-    assert benchmark(executor=ray_executor, **kwargs) == benchmark(workers=2, **kwargs)
+    config = BenchmarkConfig(skills=["pressing"], methods=["mccb", "dmp"], n_scenes=2, seed=3,
+                             executor=ExecutorSpec(workers=2))
+    assert benchmark(config, executor=ray_executor) == benchmark(config)

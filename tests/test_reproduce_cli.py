@@ -185,9 +185,9 @@ def test_the_output_may_not_be_the_targets_file(skill_file, tmp_path, capsys):
 
 # ------------------------------------------------------------------------------ mccb sim scene
 def test_sim_scene_draws_the_scene_mccb_run_validates(tmp_path, capsys):
-    """Scene K of seed S is mccb run's scene K (drawn here through sim.randomize.random_layouts)."""
-    from sim.randomize import random_layouts
-    from sim.skill_data import load_demonstrations
+    """Scene K of seed S is mccb run's scene K (drawn here through sim.skills.variations.random_layouts)."""
+    from sim.skills.variations import random_layouts
+    from sim.jobs.demonstrations import load_demonstrations
 
     out = tmp_path / "scene.json"
     code, stdout, err = _run(["sim", "scene", "pressing", "--seed", "4", "--scene", "2", "--out", out], capsys)

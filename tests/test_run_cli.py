@@ -63,5 +63,5 @@ def test_benchmark_tables_are_the_same_with_one_or_two_workers(tmp_path):
     assert [r["method"] for r in tables[0]] == ["mccb", "dmp"]
     assert set(tables[0][0]) == {"source", "skill", "method", "scenes", "success_rate", "via_hit_rate",
                                  "mean_goal_error_m", "mean_tracking_rmse_m",
-                                 "most_failed_check", "most_failed_count"}  # the verdict's (sim.verdict)
+                                 "most_failed_check", "most_failed_count"}  # the verdict's (sim.verdict.checks)
     assert main(["benchmark", "sim", "--methods", "magic", "--out", str(tmp_path / "x")]) == 2

@@ -8,14 +8,15 @@ import numpy as np
 import pytest
 
 from sim.api import track
-from sim.pipeline import learn_skill, reproduce_in_scene, run_skill
-from sim.randomize import random_layouts
-from sim.skill_data import load_demonstrations
+from sim.jobs.config import RunConfig
+from sim.jobs.run import learn_skill, reproduce_in_scene, run_skill
+from sim.skills.variations import random_layouts
+from sim.jobs.demonstrations import load_demonstrations
 
 
 @pytest.mark.parametrize("skill", ["picking", "pressing", "pushing"])
 def test_learned_skill_succeeds_in_new_scenes(skill, tmp_path):
-    result = run_skill(skill, n_scenes=3, seed=11, out=tmp_path / skill, video="none")
+    result = run_skill(RunConfig(skill, n_scenes=3, seed=11, out=tmp_path / skill, video="none"))
     report = json.loads((tmp_path / skill / "report.json").read_text())
     assert report["success_rate"] == 1.0, [s["report"]["task"] for s in report["scenes"]]
     assert result.success_rate == 1.0
@@ -66,17 +67,17 @@ def test_the_table_bound_is_imposed_only_where_needed(picking_case):
 
 def test_bad_inputs_are_rejected_with_clear_messages(tmp_path):
     with pytest.raises(ValueError, match="choose from picking, pressing, pushing"):
-        run_skill("juggling", out=tmp_path / "x")
+        run_skill(RunConfig("juggling", out=tmp_path / "x"))
     with pytest.raises(ValueError, match="at least 1"):
-        run_skill("pushing", n_scenes=0, out=tmp_path / "x")
+        run_skill(RunConfig("pushing", n_scenes=0, out=tmp_path / "x"))
     junk = tmp_path / "junk.mat"
     junk.write_text("not a MATLAB file")
     with pytest.raises(ValueError, match="junk.mat"):
-        run_skill("pushing", demos=junk, out=tmp_path / "x")
+        run_skill(RunConfig("pushing", demos=junk, out=tmp_path / "x"))
     flat = tmp_path / "flat.npz"
     np.savez(flat, positions=np.zeros((3, 50, 2)), times=np.tile(np.linspace(0, 1, 50), (3, 1)))
     with pytest.raises(ValueError, match="3-D"):
-        run_skill("pushing", demos=flat, out=tmp_path / "x")
+        run_skill(RunConfig("pushing", demos=flat, out=tmp_path / "x"))
 
 
 def test_demonstrations_outside_the_workspace_name_the_point(tmp_path):
@@ -85,22 +86,22 @@ def test_demonstrations_outside_the_workspace_name_the_point(tmp_path):
     path = tmp_path / "far.npz"
     np.savez(path, positions=far, times=np.tile(np.linspace(0, 8.5, far.shape[1]), (len(far), 1)))
     with pytest.raises(ValueError, match=r"workspace.*magnet 0"):
-        run_skill("picking", demos=path, out=tmp_path / "x")
+        run_skill(RunConfig("picking", demos=path, out=tmp_path / "x"))
 
 
 def test_an_earlier_run_is_not_overwritten_without_force(tmp_path):
     out = tmp_path / "run"
-    run_skill("pushing", n_scenes=1, out=out, video="none")
+    run_skill(RunConfig("pushing", n_scenes=1, out=out, video="none"))
     before = (out / "report.json").read_text()
     with pytest.raises(ValueError, match="--force"):
-        run_skill("pushing", n_scenes=1, out=out, video="none")
+        run_skill(RunConfig("pushing", n_scenes=1, out=out, video="none"))
     assert (out / "report.json").read_text() == before
-    run_skill("pushing", n_scenes=1, seed=1, out=out, video="none", force=True)
+    run_skill(RunConfig("pushing", n_scenes=1, seed=1, out=out, video="none", force=True))
     assert json.loads((out / "report.json").read_text())["seed"] == 1
 
 
 def test_new_scenes_are_seeded_within_their_ranges_and_leave_room_for_the_hand():
-    from sim.randomize import HAND_CLEAR_X, HAND_CLEAR_Y, hand_fits
+    from sim.skills.variations import HAND_CLEAR_X, HAND_CLEAR_Y, hand_fits
     from sim.skills import PickingLayout, PressingLayout
 
     nominal = PickingLayout()

@@ -1,4 +1,4 @@
-"""A re-posed scene (sim.scene_cache) is the scene MuJoCo compiles for the new layout, array for array."""
+"""A re-posed scene (sim.scene.cache) is the scene MuJoCo compiles for the new layout, array for array."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from sim.randomize import random_layouts
-from sim.scene import Scene
-from sim.scene_cache import SceneCache
+from sim.skills.variations import random_layouts
+from sim.scene.scene import Scene
+from sim.scene.cache import SceneCache
 from sim.skills import PickingLayout, PressingLayout, PushingLayout
-from sim.tracker import Tracker
-from sim.trajectory import TimedTrajectory
+from sim.control.tracker import Tracker
+from sim.control.trajectory import TimedTrajectory
 
 
 def model_differences(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:

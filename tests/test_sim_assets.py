@@ -13,9 +13,10 @@ import pytest
 
 import sim
 from sim.exceptions import RobotModelError
-from sim.resources import asset_path
-from sim.robot import TCP_OFFSET, load_robot
-from sim.scene import Scene
+from sim.robot.assets import asset_path
+from sim.robot.franka import TCP_OFFSET
+from sim.robot.model import load_robot
+from sim.scene.scene import Scene
 from sim.skills import PickingLayout
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -132,7 +133,7 @@ def test_a_user_panda_mjcf_gets_a_tcp_site_and_tracks(tmp_path):
     assert robot.mjcf_model.find("site", "tcp").pos.tolist() == [0.0, 0.0, TCP_OFFSET]
     layout = PickingLayout()
     X, via = layout.scripted_path(40)
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.5, robot_xml=path)
+    result = sim.track(X, layout=layout, via_nodes=via, duration=2.5, settings=sim.RolloutSettings(robot=path))
     assert result.success and result.report["robot_model"] == str(path)
     m = result.scene.model
     assert m.body_gravcomp[m.body("panda/link4").id] == 1.0
@@ -164,7 +165,7 @@ def test_an_installed_sim_finds_its_mjcf_through_the_package(tmp_path):
     subprocess.run([sys.executable, "-c", build, str(site)], cwd=ROOT, check=True, capture_output=True,
                    timeout=240)
     assert (site / "sim" / "assets" / "panda.xml").is_file()
-    code = "from sim.resources import asset_path; print(asset_path('panda.xml'))"
+    code = "from sim.robot.assets import asset_path; print(asset_path('panda.xml'))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=tmp_path, env={"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"}, timeout=120)
     assert Path(out.stdout.strip()) == site / "sim" / "assets" / "panda.xml"

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.cli import main
+from mccb.cli import main
 from sim.skills import PickingLayout
 
 ROOT = Path(__file__).resolve().parents[1]

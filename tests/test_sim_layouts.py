@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from sim.exceptions import InvalidLayoutError, UnknownSkillError
-from sim.frames import TaskFrame
-from sim.scene import Scene
+from sim.scene.frames import TaskFrame
+from sim.scene.scene import Scene
 from sim.skills import SKILLS, PickingLayout, PressingLayout, PushingLayout, layout_class
 
 
@@ -52,7 +52,7 @@ def test_targets_map_to_the_documented_places_in_the_base_frame(cls, skill_point
 
 
 def test_reach_checks_tell_reachable_from_unreachable_layouts():
-    from sim.tracker import Tracker
+    from sim.control.tracker import Tracker
 
     near = PickingLayout()
     far = PickingLayout(magnets=((0.97, -0.05, 0.10), (0.60, 0.08, 0.08)))

@@ -45,7 +45,8 @@ def test_picking_hovering_within_the_via_tolerance_does_not_capture():
     X, via = layout.scripted_path(50)
     X = X.copy()
     X[via[0] - 1: via[0] + 2, 2] += 0.012
-    rep = sim.track(X, layout=layout, via_nodes=via, duration=DURATION, via_tolerance=0.02).report
+    rep = sim.track(X, layout=layout, via_nodes=via, duration=DURATION,
+                    settings=sim.RolloutSettings().with_via_tolerance(0.02)).report
     assert rep["via_points"][0]["hit"] is True
     assert rep["task"]["magnets"][0]["captured"] is False
     assert rep["success"] is False

@@ -7,23 +7,22 @@ import json
 import numpy as np
 
 import sim
-from sim.report import REQUIRED_KEYS, SCHEMA
-from sim.scene import Scene
+from sim.verdict.rollout_report import REQUIRED_KEYS, SCHEMA
+from sim.scene.scene import Scene
 from sim.skills import PickingLayout
-from sim.tracker import Tracker, TrackerConfig
-from sim.trajectory import TimedTrajectory
+from sim.control.tracker import Tracker, TrackerConfig
+from sim.control.trajectory import TimedTrajectory
 
 
-def test_report_has_the_documented_schema_and_is_written_as_json(tmp_path):
+def test_report_has_the_documented_schema_and_is_plain_json():
     layout = PickingLayout()
     X, via = layout.scripted_path(40)
-    out = tmp_path / "report.json"
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.5, report=out)
+    result = sim.track(X, layout=layout, via_nodes=via, duration=2.5)
     rep = result.report
     assert set(REQUIRED_KEYS) <= set(rep)
     assert rep["schema"] == SCHEMA and rep["skill"] == "picking"
     assert isinstance(rep["success"], bool) and rep["success"] is result.success
-    assert json.loads(out.read_text()) == json.loads(json.dumps(rep))
+    assert json.loads(json.dumps(rep, allow_nan=False)) == rep  # plain JSON types, nothing lost
     assert len(rep["via_points"]) == 2
     for v, node, target in zip(rep["via_points"], via, layout.via_points()):
         assert set(v) >= {"node", "target", "min_distance_m", "hit", "time_s", "window_s"}
@@ -80,7 +79,7 @@ def test_contact_watches_and_trace_agree_with_a_plain_loop_over_the_contacts():
     import mujoco
 
     from sim.skills import PressingLayout
-    from sim.traces import trace_arrays
+    from sim.report.traces import trace_arrays
 
     layout = PressingLayout()
     scene = Scene(layout)
@@ -132,8 +131,8 @@ def test_contact_watches_and_trace_agree_with_a_plain_loop_over_the_contacts():
 
 
 def test_a_trace_encoded_in_the_worker_is_the_file_save_scene_writes(tmp_path):
-    from sim.html_report import save_scene, scene_files
-    from sim.traces import encode_trace, load_trace
+    from sim.report.files import save_scene, scene_files
+    from sim.report.traces import encode_trace, load_trace
 
     layout = PickingLayout()
     X, via = layout.scripted_path(60)
@@ -154,10 +153,10 @@ def test_a_trace_encoded_in_the_worker_is_the_file_save_scene_writes(tmp_path):
 
 def test_the_trace_force_is_the_largest_over_the_hand_and_the_rest_of_the_arm():
     """force_props / force_table: one robot contact's largest force per tick, whether the hand's or
-    another link's (the two contact watches of each, :attr:`sim.tracker.Rollout.contact_force`)."""
+    another link's (the two contact watches of each, :attr:`sim.control.tracker.Rollout.contact_force`)."""
     from types import SimpleNamespace
 
-    from sim.traces import trace_arrays
+    from sim.report.traces import trace_arrays
 
     P = np.zeros((3, 3))
     rollout = SimpleNamespace(times=np.array([0.0, 0.01, 0.02]), planned=P, achieved=P, duration=0.02, contact_force={

@@ -8,8 +8,8 @@ import pytest
 
 import sim
 from sim.exceptions import UnknownCameraError
-from sim.render import FAIL_RGB, PASS_RGB, VERDICT_HOLD_S, Annotator, VideoRenderer
-from sim.scene import Scene
+from sim.report.video import FAIL_RGB, PASS_RGB, VERDICT_HOLD_S, Annotator, VideoRenderer
+from sim.scene.scene import Scene
 from sim.skills import PickingLayout
 
 
@@ -18,8 +18,8 @@ def sim_picking_video(tmp_path_factory):
     layout = PickingLayout()
     X, via = layout.scripted_path(40)
     path = tmp_path_factory.mktemp("video") / "picking.mp4"
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.0, video=path, camera="top",
-                       caption={"scene": 1, "n_scenes": 4, "method": "mccb"})
+    result = sim.track(X, layout=layout, via_nodes=via, duration=2.0, video=sim.Video(path, 1, 4, "mccb"),
+                       settings=sim.RolloutSettings(camera="top"))
     return path, result
 
 
@@ -79,7 +79,8 @@ def test_cameras_give_different_views_and_unknown_camera_is_refused():
         VideoRenderer(scene, None, camera="ceiling")
     with pytest.raises(ValueError, match="unknown camera"):
         X, via = PickingLayout().scripted_path(20)
-        sim.track(X, layout=PickingLayout(), via_nodes=via, video="never.mp4", camera="ceiling")
+        sim.track(X, layout=PickingLayout(), via_nodes=via, video="never.mp4",
+                  settings=sim.RolloutSettings(camera="ceiling"))
 
 
 def test_caption_names_the_scene_and_time_and_the_end_holds_the_verdict(sim_picking_video):
@@ -107,9 +108,10 @@ def test_failed_rollout_ends_on_a_red_banner_naming_the_failed_check(tmp_path):
     X = X.copy()
     X[:, 2] += 0.08  # never low enough to press a peg
     path = tmp_path / "failed.mp4"
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.0, video=path, fps=10, width=320, height=240)
+    result = sim.track(X, layout=layout, via_nodes=via, duration=2.0, video=path,
+                       settings=sim.RolloutSettings(fps=10, width=320, height=240))
     assert not result.success
-    from sim.verdict_view import verdict_line
+    from sim.verdict.checks import verdict_line
 
     assert verdict_line(result.report).startswith("FAILED - ")
     last = iio.imread(path, index=None)[-1].astype(int)
@@ -131,7 +133,8 @@ def test_each_skill_has_a_default_camera_and_a_video_without_camera_uses_it(tmp_
     first = {}
     for cam in (None, "side", "front"):
         path = tmp_path / f"{cam}.mp4"
-        sim.track(X, layout=layout, via_nodes=via, duration=1.0, video=path, camera=cam, fps=2, width=160, height=120)
+        sim.track(X, layout=layout, via_nodes=via, duration=1.0, video=path,
+                  settings=sim.RolloutSettings(camera=cam, fps=2, width=160, height=120))
         first[cam] = iio.imread(path, index=None)[0].astype(int)
     assert np.abs(first[None] - first["side"]).mean() < 1.0
     assert np.abs(first[None] - first["front"]).mean() > 10

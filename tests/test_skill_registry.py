@@ -2,7 +2,7 @@
 
 The toy skill ("touching": come down onto a touch pad, then move on to a goal point) is
 written to a temporary module, imported, registered with one call, and taken through
-randomised scenes, the demonstrator, learning and tracking (``sim.pipeline.run_skill``,
+randomised scenes, the demonstrator, learning and tracking (``sim.jobs.run.run_skill``,
 the ``mccb run`` job) with small settings.
 """
 
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.exceptions import InvalidInputError, UnknownSkillError
+from sim.exceptions import SimInputError as InvalidInputError, UnknownSkillError
 from sim.skills import registry
 
 TOY_SKILL = textwrap.dedent('''
@@ -31,10 +31,10 @@ TOY_SKILL = textwrap.dedent('''
     import numpy as np
 
     from sim.exceptions import InvalidLayoutError
-    from sim.frames import TaskFrame
+    from sim.scene.frames import TaskFrame
     from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
     from sim.skills.props import Prop
-    from sim.trajectory import validate_trajectory
+    from sim.control.trajectory import validate_trajectory
 
     TOUCH_TOLERANCE = 0.01
 
@@ -132,9 +132,10 @@ def toy_skill(tmp_path):
 
 
 def test_a_toy_skill_runs_through_scenes_demonstrator_learning_and_tracking(toy_skill, tmp_path):
-    from sim.demonstrator import Demonstrator
-    from sim.pipeline import run_skill
-    from sim.randomize import random_layouts
+    from sim.jobs.demonstrator import Demonstrator
+    from sim.jobs.config import RunConfig
+    from sim.jobs.run import run_skill
+    from sim.skills.variations import random_layouts
 
     assert "touching" in registry.names()
     assert registry.descriptions()["touching"] == "touch a pad, then move on to a goal point"
@@ -150,7 +151,7 @@ def test_a_toy_skill_runs_through_scenes_demonstrator_learning_and_tracking(toy_
     assert demos.via_nodes == [50]  # phase 0.5 of 100 nodes
     mat = demos.save_mat(tmp_path / "touching_demos.mat")
 
-    result = run_skill("touching", demos=mat, n_scenes=2, seed=0, out=tmp_path / "run", video="none")
+    result = run_skill(RunConfig("touching", demos=mat, n_scenes=2, seed=0, out=tmp_path / "run", video="none"))
     report = result.report
     assert report["skill"] == "touching" and report["demonstrations"]["via_nodes"] == [50]
     assert (tmp_path / "run" / "report.json").is_file() and (tmp_path / "run" / "skill.npz").is_file()
@@ -170,7 +171,7 @@ def test_a_toy_skill_runs_through_scenes_demonstrator_learning_and_tracking(toy_
 
 
 def test_a_skill_without_a_via_node_rule_says_so_instead_of_borrowing_another(toy_skill):
-    from sim.skill_data import infer_via_nodes
+    from sim.jobs.demonstrations import infer_via_nodes
 
     D = np.zeros((2, 100, 3))
     with pytest.raises(InvalidInputError, match="touching cannot find its 1 via node"):
@@ -211,10 +212,14 @@ def _code_strings(tree: ast.AST) -> set[str]:
 
 def test_generic_sim_code_does_not_name_skills_and_the_scene_does_not_import_them():
     root = Path(__file__).resolve().parents[1] / "sim"
-    trees = {name: ast.parse((root / name).read_text())
-             for name in ("randomize.py", "demonstrator.py", "skill_data.py", "scene.py", "api.py")}
+    generic = ["skills/variations.py", "api.py", *(p.relative_to(root).as_posix() for p in sorted(root.glob("jobs/*.py"))),
+               *(p.relative_to(root).as_posix() for p in sorted(root.glob("scene/*.py")))]
+    trees = {name: ast.parse((root / name).read_text()) for name in generic}
+    assert {"jobs/demonstrator.py", "jobs/demonstrations.py", "jobs/planning.py", "scene/scene.py"} <= set(trees)
     for name, tree in trees.items():
         named = _code_strings(tree) & {"picking", "pressing", "pushing"}
         assert not named, f"sim/{name} switches on {named}"
-    assert not any(m.startswith("sim.skills") for m in _imports(trees["scene.py"]))
-    assert not any(m.startswith("mccb.evaluation") for m in _imports(trees["skill_data.py"]))
+    for name in trees:
+        if name.startswith("scene/"):
+            assert not any(m.startswith("sim.skills") for m in _imports(trees[name])), name
+    assert not any(m.startswith("mccb.evaluation") for m in _imports(trees["jobs/demonstrations.py"]))

@@ -14,10 +14,11 @@ import pytest
 
 import sim
 from mccb.cli import main
-from sim.limits import DEFAULT_LIMITS, InvalidLimitsError, Limits
-from sim.report import REQUIRED_KEYS, SCHEMA
+from sim.exceptions import InvalidLimitsError
+from sim.verdict.limits import DEFAULT_LIMITS, Limits
+from sim.verdict.rollout_report import REQUIRED_KEYS, SCHEMA
 from sim.skills import PickingLayout, PressingLayout, PushingLayout
-from sim.verdict import CHECK_NAMES, evaluate, format_failed, most_failed
+from sim.verdict.checks import CHECK_NAMES, evaluate, format_failed, most_failed
 
 
 def _path(keys, via_keys, n=100):
@@ -85,12 +86,15 @@ SCENARIOS = ["task_success", "via_points", "goal_reached", "reachable", "contact
 def test_each_check_fails_alone(check):
     layout, keys, via_keys, limits = _scenario(check)
     X, nodes = _path(keys, via_keys)
-    result = sim.track(X, layout=layout, via_nodes=nodes, duration=6.0, limits=limits)
+    result = sim.track(X, layout=layout, via_nodes=nodes, duration=6.0, settings=sim.RolloutSettings(limits=limits))
     report = result.report
     assert _failed(report) == [check], format_failed(report)
     assert result.success is False and report["success"] is False
     line = format_failed(report)
-    assert line.strip().startswith(check) and "limit" in line
+    # one formatter for the terminal, report.html and the video: value and limit in their units, the
+    # task predicate in its own figures' words
+    assert line.strip().startswith(check)
+    assert (" not " in line) if check == "task_success" else ("limit" in line)
 
 
 def test_clean_scripted_paths_pass_every_check():
@@ -105,7 +109,7 @@ def test_report_v2_keeps_the_old_keys_and_records_limits():
     layout = PushingLayout()
     X, nodes = layout.scripted_path(60)
     limits = Limits(max_contact_force_n=15.0)
-    report = sim.track(X, layout=layout, via_nodes=nodes, duration=4.0, limits=limits).report
+    report = sim.track(X, layout=layout, via_nodes=nodes, duration=4.0, settings=sim.RolloutSettings(limits=limits)).report
     assert report["schema"] == SCHEMA == "mccb.sim.report/2"
     assert set(REQUIRED_KEYS) - {"video_frames"} <= set(report)
     assert report["limits"]["max_contact_force_n"] == 15.0
@@ -197,7 +201,7 @@ def test_limits_file_on_the_command_line_changes_the_verdict(tmp_path, capsys):
     capsys.readouterr()
     assert main([*args, "--limits", str(tight)]) == 1
     out = capsys.readouterr().out
-    assert "failed tracking_error:" in out and "(limit 0.0001 m)" in out
+    assert "failed tracking_error:" in out and "(limit 0.1 mm)" in out
     tight.write_text('{"max_force": 1}')
     assert main([*args, "--limits", str(tight)]) == 2
     assert "unknown limit" in capsys.readouterr().err

@@ -11,7 +11,6 @@ Modules, one concept each:
 * :mod:`~mccb.evaluation.runner`: build the tasks, run them in processes;
 * :mod:`~mccb.evaluation.report`: CSV files and Markdown tables;
 * :mod:`~mccb.evaluation.plots`: box plots and qualitative figures;
-* :mod:`~mccb.evaluation.cli`: ``main(argv)`` for scripts; the command is :mod:`mccb.commands.evaluate`.
 
 >>> from mccb.evaluation import SkillTask, run_skill
 >>> result = run_skill(SkillTask("lasa", "Sshape", "train", ("cartesian", "mccb")))

@@ -5,8 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+from mccb.cli import echo
 from mccb.commands import options
-from sim.commands import add_executor, add_limits, add_robot, import_simulator, limits_of, skill_names
+from mccb.methods import METHODS
+from mccb.output import RunFolder
+from sim.commands import add_executor, add_limits, add_robot, executor_of, import_simulator, rollout_of, skill_names
+
+__all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "FILES", "CELLS"]
 
 HELP = "success rate of every method on every skill in K new scenes"
 DESCRIPTION = ("For each skill and method (the five MCCB weightings, ProMP, DMP) learn from the demonstrations, "
@@ -17,16 +22,10 @@ FILES = ("benchmark.csv", "benchmark.md", "report.html")
 CELLS = "cells/*/*/*"
 
 
-def _methods() -> list[str]:
-    from sim.benchmark import METHODS
-
-    return list(METHODS)
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     import_simulator()
     options.add_list(p, "--skills", skill_names(), "skill")
-    options.add_list(p, "--methods", _methods(), "method")
+    options.add_list(p, "--methods", list(METHODS), "method")
     p.add_argument("--scenes", type=options.positive_int, default=10, metavar="K",
                    help="new scenes per skill (default 10)")
     options.add_seed(p, help="seed of the scenes (default 0)")
@@ -40,18 +39,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from tqdm import tqdm  # deferred: as below
 
-    from mccb.cli import echo
-    from mccb.output import RunFolder
-    from sim.benchmark import markdown_table, validate
-    from sim.benchmark import run as run_benchmark  # benchmark, then the tables and report.html
+    from sim.jobs.benchmark import BenchmarkConfig, markdown_table, validate  # deferred: mccb --help stays fast
+    from sim.jobs.benchmark import run as run_benchmark  # benchmark, then the tables and report.html
 
     n_tasks = len(args.skills) * len(args.methods) * args.scenes
-    workers = None if args.workers is None else options.cap_workers(args.workers, n_tasks)
-    validate(args.skills, args.methods, args.scenes, args.source, args.rail_dir, workers, args.executor,
-             args.address)
-    limits = limits_of(args)
+    config = BenchmarkConfig(skills=args.skills, methods=args.methods, n_scenes=args.scenes, seed=args.seed,
+                             source=args.source, rail_dir=args.rail_dir, rollout=rollout_of(args),
+                             executor=executor_of(args, n_tasks))
+    validate(config)
     # the cells' files (cells/<skill>/<method>/...): any found there count as an earlier run's, so they
     # are replaced only with --force, never silently
     with RunFolder(args.out, args.force, planned=FILES, patterns=(CELLS,), command="mccb benchmark sim") as out:
@@ -59,10 +56,7 @@ def run(args: argparse.Namespace) -> int:
         # moved into --out and recorded in the manifest only when everything is written.
         with out.staging() as staging, tqdm(total=len(args.skills) * len(args.methods), desc="benchmark",
                                               unit="method", file=sys.stderr, leave=False) as bar:
-            rows, wall = run_benchmark(staging, skills=args.skills, methods=args.methods, n_scenes=args.scenes,
-                                       seed=args.seed, source=args.source, rail_dir=args.rail_dir,
-                                       workers=workers, on_done=lambda r: bar.update(1), robot=args.robot,
-                                       limits=limits, executor=args.executor, address=args.address)
+            rows, wall = run_benchmark(staging, config, on_done=lambda r: bar.update(1))
     echo(markdown_table(rows))
     echo(f"wall time {wall:.1f} s; wrote {out.path('benchmark.csv')} and {out.path('benchmark.md')}")
     echo(f"report: {out.path('report.html')}")

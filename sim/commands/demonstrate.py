@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from mccb.cli import echo
 from mccb.commands import options
 from mccb.output import atomic_path, check_output_file
 from sim.commands import add_robot, add_skill, import_simulator
+
+__all__ = ["HELP", "DESCRIPTION", "add_arguments", "run"]
 
 HELP = "record demonstrations of a skill with the sim demonstrator"
 DESCRIPTION = ("Record N kinesthetic-style demonstrations of SKILL in the sim (randomised start and props, "
@@ -25,13 +28,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mccb.cli import echo
-
     out = check_output_file(args.out, "--out", force=args.force, suffixes=(".mat", ".npz"))
     import_simulator()
-    from tqdm import tqdm
+    from tqdm import tqdm  # deferred: as below
 
-    from sim.demonstrator import Demonstrator
+    from sim.jobs.demonstrator import Demonstrator  # deferred: mccb --help stays fast (no MuJoCo)
 
     demonstrator = Demonstrator(args.skill, n_demos=args.n_demos, seed=args.seed, robot=args.robot)
     with tqdm(total=args.n_demos, desc=f"demonstrating {args.skill}", unit="demo", file=sys.stderr,

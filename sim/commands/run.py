@@ -14,8 +14,11 @@ from pathlib import Path
 
 from mccb.commands import options
 from mccb.output import check_input_file
-from sim.commands import (add_executor, add_limits, add_robot, add_skill, check_camera, import_simulator,
-                          limits_of, progress_bar)
+from mccb.cli import echo
+from sim.commands import (add_executor, add_limits, add_robot, add_skill, check_camera, executor_of,
+                          import_simulator, progress_bar, rollout_of)
+
+__all__ = ["HELP", "DESCRIPTION", "add_arguments", "run"]
 
 HELP = "demonstrate, learn, reproduce and validate a skill in the sim"
 DESCRIPTION = ("The main job: take demonstrations of SKILL (the embedded ones by default), learn it with MCCB, "
@@ -42,22 +45,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mccb.cli import echo
-
     import_simulator()
     if args.camera is not None:  # None: the skill's default_camera
         check_camera(args.camera)
     if args.demos is not None:
         check_input_file(args.demos, "--demos")
-    limits = limits_of(args)
-    workers = None if args.workers is None else options.cap_workers(args.workers, args.scenes)
-    from sim.pipeline import run_skill, summary_table
+    from sim.jobs.run import RunConfig, run_skill, summary_table  # deferred: mccb --help stays fast
 
-    result = run_skill(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
-                       video=args.video, force=args.force, camera=args.camera,
-                       progress=lambda m: print(m, file=sys.stderr), bar=progress_bar(f"{args.skill}: scenes"),
-                       robot=args.robot, limits=limits, workers=workers, executor=args.executor,
-                       address=args.address)
+    config = RunConfig(args.skill, demos=args.demos, n_scenes=args.scenes, seed=args.seed, out=args.out,
+                       video=args.video, force=args.force, rollout=rollout_of(args),
+                       executor=executor_of(args, args.scenes))
+    result = run_skill(config, progress=lambda m: print(m, file=sys.stderr), bar=progress_bar(f"{args.skill}: scenes"))
     echo(summary_table(result.report))
     files = ["report.json", "skill.npz", *result.report["videos"]]
     echo(f"wrote {', '.join(str(Path(result.out) / f) for f in files)}")

@@ -1,12 +1,12 @@
 """``mccb sim scene SKILL [--seed S] [--scene K] [--out scene.json]``: a new scene's targets, as JSON.
 
 Draws scene K of seed S around the skill's nominal scene -- the same scene ``mccb run
-SKILL --seed S`` validates as its scene K (:func:`sim.randomize.perturb` with
-``numpy.random.default_rng([S, K])``; with ``--demos FILE``, around the scene of those
+SKILL --seed S`` validates as its scene K (:func:`sim.jobs.planning.plan_scene`, the one
+rule of every command that draws scenes; with ``--demos FILE``, around the scene of those
 demonstrations, as ``mccb run --demos FILE`` does) -- and writes what a reproduction
 must meet there: a targets file (:data:`mccb.commands.reproduce.TARGETS_SCHEMA`) with
 the start, the goal, the via points at the demonstrations' via nodes, and the lower
-bound ``z >= table + 2 cm`` (:data:`sim.pipeline.TABLE_CLEARANCE`). Extra keys record
+bound ``z >= table + 2 cm`` (:data:`sim.jobs.planning.TABLE_CLEARANCE`). Extra keys record
 the skill, seed, scene, demonstrations and the layout (prop positions, skill frame).
 ``mccb reproduce SKILL.npz --targets scene.json --out traj.npy`` turns it into a
 trajectory, and ``mccb sim track traj.npy --skill SKILL`` checks that in the scene.
@@ -20,9 +20,13 @@ from __future__ import annotations
 import argparse
 import json
 
+from mccb.cli import echo
 from mccb.commands import options
+from mccb.commands.reproduce import targets_to_json
 from mccb.output import check_input_file, check_output_file, write_text
 from sim.commands import add_skill, import_simulator
+
+__all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "scene_targets"]
 
 HELP = "draw a new scene of a skill by seed and write its start, goal and via targets as JSON"
 DESCRIPTION = ("Draw scene K of seed S of SKILL (the same scene mccb run SKILL --seed S validates as scene K) and "
@@ -44,25 +48,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def scene_targets(skill: str, seed: int = 0, scene: int = 0, demos: str | None = None) -> dict:
     """The targets object of scene ``scene`` of ``seed`` (see the module doc)."""
-    import numpy as np
-
-    from mccb.commands.reproduce import targets_to_json
-    from sim.pipeline import TABLE_CLEARANCE
-    from sim.randomize import PROP_RANGE, START_RANGE, perturb
-    from sim.skill_data import load_demonstrations
+    from sim.jobs.demonstrations import load_demonstrations  # deferred: mccb --help stays fast (no MuJoCo)
+    from sim.jobs.planning import plan_scene  # deferred: as above
 
     data = load_demonstrations(skill, demos)
-    layout = perturb(data.layout, np.random.default_rng([seed, scene]), PROP_RANGE, START_RANGE)
-    t = layout.targets()
-    return targets_to_json(t["start"], t["goal"], list(zip(data.via_nodes, t["via"])),
-                           lower=[-np.inf, -np.inf, layout.table_z() + TABLE_CLEARANCE],
-                           skill=skill, seed=int(seed), scene=int(scene), demonstrations=data.source,
-                           frame="skill", layout=layout.to_dict())
+    planned = plan_scene(data, int(seed), int(scene))
+    return targets_to_json(planned.start, planned.goal, list(zip(planned.via_nodes, planned.via)),
+                           lower=planned.lower.tolist(), skill=skill, seed=int(seed), scene=int(scene),
+                           demonstrations=data.source, frame="skill", layout=planned.layout.to_dict())
 
 
 def run(args: argparse.Namespace) -> int:
-    from mccb.cli import echo
-
     import_simulator()
     if args.demos is not None:
         check_input_file(args.demos, "--demos")

@@ -19,10 +19,13 @@ import sys
 
 import numpy as np
 
+from mccb.cli import echo
 from mccb.commands import options
 from mccb.output import atomic_path, check_input_file, check_output_file, write_text
-from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, limits_of
-from sim.exceptions import InvalidInputError
+from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, rollout_of
+from sim.exceptions import SimInputError
+
+__all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "load_trajectory", "TickBar"]
 
 HELP = "track a (T, 3) trajectory in a skill's scene and validate it"
 DESCRIPTION = ("Track TRAJ.npy, a (T, 3) tool-centre trajectory in the skill's frame (metres), with the Panda in "
@@ -41,7 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", default=None, metavar="NAME",
                    help="video camera: front, side or top (default: the skill's, which shows its contacts)")
     p.add_argument("--robot-xml", default=None, metavar="PATH",
-                   help="Panda MJCF to use instead of the embedded model (same as --robot PATH)")
+                   help="deprecated: the older spelling of --robot PATH (still works for a release)")
     add_robot(p)
     add_limits(p)
     p.add_argument("--via-tolerance", type=options.positive_float, default=None, metavar="M",
@@ -59,7 +62,7 @@ class TickBar:
 
     def __call__(self, k: int, t: float, rollout) -> None:
         if self.bar is None:
-            from tqdm import tqdm
+            from tqdm import tqdm  # deferred: loaded only when a rollout shows progress
 
             self.bar = tqdm(total=len(rollout.times) - 1, desc=self.desc, unit="tick", file=sys.stderr, leave=False)
         if k:
@@ -76,75 +79,72 @@ def load_trajectory(path: str) -> np.ndarray:
     with open(p, "rb") as fh:
         head = fh.read(6)
     if head.startswith(b"PK"):  # a zip: .npz
-        raise InvalidInputError(f"{path!r} holds several arrays (.npz); give a .npy with one (T, 3) array")
+        raise SimInputError(f"{path!r} holds several arrays (.npz); give a .npy with one (T, 3) array")
     if not head.startswith(b"\x93NUMPY"):
-        raise InvalidInputError(f"{path!r} is not a NumPy .npy file (it does not start with the .npy header); "
+        raise SimInputError(f"{path!r} is not a NumPy .npy file (it does not start with the .npy header); "
                                 "save the trajectory with numpy.save")
     try:
         X = np.load(p, allow_pickle=False)
     except ValueError as exc:
         if "allow_pickle" in str(exc):
-            raise InvalidInputError(f"{path!r} holds Python objects, not a numeric (T, 3) array") from None
-        raise InvalidInputError(f"cannot read {path!r} as a .npy array: {exc}") from None
+            raise SimInputError(f"{path!r} holds Python objects, not a numeric (T, 3) array") from None
+        raise SimInputError(f"cannot read {path!r} as a .npy array: {exc}") from None
     except (OSError, EOFError) as exc:
-        raise InvalidInputError(f"cannot read {path!r} as a .npy array (truncated or corrupt): {exc}") from None
+        raise SimInputError(f"cannot read {path!r} as a .npy array (truncated or corrupt): {exc}") from None
     return X
 
 
 def run(args: argparse.Namespace) -> int:
-    from mccb.cli import echo
-
     api, _, _ = import_simulator()
-    if args.robot_xml is None and args.camera is not None:  # None: the skill's default_camera
-        check_camera(args.camera)
-    if args.robot_xml is not None and args.robot is not None:
-        raise InvalidInputError("give --robot or --robot-xml, not both")
-    if args.robot_xml is not None:
-        check_input_file(args.robot_xml, "--robot-xml")
-    limits = limits_of(args)
-    if args.robot is not None:  # a bad robot name or file fails before anything is checked or run
-        from sim.robots import resolve_robot
+    from sim.control.trajectory import default_duration  # deferred: mccb --help stays fast (no MuJoCo)
+    from sim.jobs.budget import check_budget  # deferred: as above
+    from sim.robot.adapters import resolve_robot  # deferred: as above
 
+    if args.robot_xml is not None:  # one way to name the robot: --robot
+        if args.robot is not None:
+            raise SimInputError("give --robot or --robot-xml, not both")
+        echo("mccb sim track: warning: --robot-xml is deprecated; use --robot PATH", file=sys.stderr)
+        check_input_file(args.robot_xml, "--robot-xml")
+        args.robot = args.robot_xml
+    elif args.camera is not None:  # None: the skill's default_camera
+        check_camera(args.camera)
+    settings = rollout_of(args, fps=args.fps, width=args.width, height=args.height)
+    if args.via_tolerance is not None:
+        settings = settings.with_via_tolerance(args.via_tolerance)
+    if args.robot is not None:  # a bad robot name or file fails before anything is checked or run
         resolve_robot(args.robot).locate()
     X = load_trajectory(args.trajectory)
-    inputs = [args.trajectory, args.robot_xml, args.robot, args.limits]
+    inputs = [args.trajectory, args.robot, args.limits]
     video = report = None
     if args.video is not None:
         video = check_output_file(args.video, "--video", force=args.force, suffixes=(".mp4",), inputs=inputs)
     if args.report is not None:
         report = check_output_file(args.report, "--report", force=args.force, inputs=[*inputs, args.video])
-    from sim.budget import check_budget
-
     if args.duration is not None:
         check_budget(args.duration)
     elif np.ndim(X) == 2 and np.shape(X)[1:] == (3,) and np.all(np.isfinite(X)) and len(X) >= 2:
-        from sim.trajectory import default_duration
-
         check_budget(default_duration(np.asarray(X, float)), what="the trajectory's length at 0.12 m/s")
 
     with contextlib.ExitStack() as stack:
         video_tmp = stack.enter_context(atomic_path(video)) if video is not None else None
         progress = stack.enter_context(contextlib.closing(TickBar(args.skill)))
-        result = api.track(
-            X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, video=video_tmp,
-            report=None, camera=args.camera, robot=args.robot or args.robot_xml, via_tolerance=args.via_tolerance,
-            fps=args.fps, width=args.width, height=args.height, limits=limits, on_tick=progress,
-        )
+        result = api.track(X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, settings=settings,
+                           video=video_tmp, on_tick=progress)
         rep = result.report
         if video is not None:
             rep["video"] = str(args.video)
     # the video is in place; the report comes last
     if report is not None:
         write_text(report, json.dumps(rep, indent=2) + "\n")
-    _print_summary(rep, args, echo)
+    _print_summary(rep, args)
     return 0 if rep["success"] else 1
 
 
-def _print_summary(rep: dict, args: argparse.Namespace, echo) -> None:
-    lines = [f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}"]
-    if not rep["success"]:  # each failed check on one line: name, value, limit (sim.verdict)
-        from sim.verdict import format_failed
+def _print_summary(rep: dict, args: argparse.Namespace) -> None:
+    from sim.verdict.checks import format_failed  # deferred: mccb --help stays fast (no MuJoCo)
 
+    lines = [f"skill {rep['skill']}: {'SUCCESS' if rep['success'] else 'FAILED'}"]
+    if not rep["success"]:  # each failed check on one line: name, value, limit (sim.verdict.checks)
         lines.append(format_failed(rep, indent="  failed "))
     lines.append(f"  task: {json.dumps(rep['task'])}")
     for v in rep["via_points"]:

@@ -34,6 +34,7 @@ from sim.skills.pressing import PressingLayout
 from sim.skills.pushing import PushingLayout
 from sim.skills.props import Prop
 from sim.skills.registry import SKILLS
+from sim.skills.variations import DEFAULT_PLACEMENT, Placement, random_layouts, scene_layout
 
 #: Alias: a skill's layout *is* its scene description.
 SceneLayout = SkillLayout
@@ -47,4 +48,5 @@ del _skill
 layout_class = registry.get
 
 __all__ = ["SKILLS", "N_NODES", "SceneLayout", "PickingLayout", "PressingLayout", "PushingLayout", "Prop",
-           "SkillLayout", "TaskMonitor", "check_via_nodes", "layout_class", "registry"]
+           "SkillLayout", "TaskMonitor", "check_via_nodes", "layout_class", "registry", "Placement",
+           "DEFAULT_PLACEMENT", "random_layouts", "scene_layout"]

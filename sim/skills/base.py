@@ -2,19 +2,19 @@
 
 A skill is one class, a :class:`SkillLayout` subclass in ``sim/skills/NAME.py``,
 registered once with :func:`sim.skills.registry.register`. Generic code (new scenes in
-:mod:`sim.randomize`, the demonstrator, loading demonstrations, tracking) asks the class
+:mod:`sim.skills.variations`, the demonstrator, loading demonstrations, tracking) asks the class
 and never switches on the skill's name. What a skill class says:
 
 ==========================  =================================================================
 class member                what it tells
 ==========================  =================================================================
 ``skill``, ``description``  its registry name and a one-line description (CLI help)
-``frame``                   the task frame in the Panda base frame (:mod:`sim.frames`)
+``frame``                   the task frame in the Panda base frame (:mod:`sim.scene.frames`)
 ``n_via``                   how many via points a reproduction must hit
 fields, ``goal``,           the scene: start and props in the skill frame, and the targets
 ``via_points``
 ``within_reach_envelope``   a quick reach check (exact: ``Tracker.reach_errors``)
-``randomized``              how its props move in a new scene (:func:`sim.randomize.perturb`)
+``randomized``              how its props move in a new scene (:func:`sim.skills.variations.perturb`)
 ``props``                   its props, each a :class:`sim.skills.props.Prop` owning its MJCF
 ``connect``                 what joins props to the robot (welds, contact exclusions)
 ``monitor``                 the task predicate, watching the rollout
@@ -47,15 +47,17 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 import numpy as np
 from dm_control import mjcf
 
-from sim.exceptions import InvalidInputError, InvalidLayoutError, InvalidViaNodesError
-from sim.frames import TaskFrame
+from sim.exceptions import SimInputError, InvalidLayoutError, InvalidViaNodesError
+from sim.scene.frames import TaskFrame
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.robot import Robot
-    from sim.scene import Scene
+    from sim.robot.model import Robot
+    from sim.scene.scene import Scene
     from sim.skills.props import Prop
 
 Vec3 = tuple[float, float, float]
+
+__all__ = ["SkillLayout", "TaskMonitor", "check_via_nodes", "vec3", "shifted", "polyline_path", "Vec3", "N_NODES"]
 
 #: Nodes of a preprocessed demonstration (the paper's 100); via nodes index them.
 N_NODES = 100
@@ -123,7 +125,7 @@ class SkillLayout(abc.ABC):
     frame: ClassVar[TaskFrame]
     #: Number of via points a reproduction must hit in this skill's scenes.
     n_via: ClassVar[int]
-    #: Camera (of :data:`sim.scene.CAMERAS`) a video uses when the user names none.
+    #: Camera (of :data:`sim.scene.arena.CAMERAS`) a video uses when the user names none.
     default_camera: ClassVar[str] = "front"
     #: Demonstrator: phase (fraction of the motion, in [0, 1]) at which each contact
     #: keypoint (:meth:`keypoints`' via keys) is reached.
@@ -134,7 +136,7 @@ class SkillLayout(abc.ABC):
     #: or ``None`` when :meth:`infer_via_nodes` finds them in the mean path.
     fixed_via_nodes: ClassVar[tuple[int, ...] | None] = None
     #: A worker may re-pose a compiled scene of this skill for a new layout instead of
-    #: building it (:mod:`sim.scene_cache`): set it only when :meth:`connect` adds the same
+    #: building it (:mod:`sim.scene.cache`): set it only when :meth:`connect` adds the same
     #: elements, with the same values, for every layout (what the re-posing cannot see).
     #: Props that differ in more than numbers are built anew either way.
     reposable: ClassVar[bool] = False
@@ -198,13 +200,13 @@ class SkillLayout(abc.ABC):
         without via points; other skills override this.
 
         Raises:
-            InvalidInputError: the skill cannot find its via nodes in a path.
+            SimInputError: the skill cannot find its via nodes in a path.
         """
         if cls.fixed_via_nodes is not None:
             return list(cls.fixed_via_nodes)
         if cls.n_via == 0:
             return []
-        raise InvalidInputError(
+        raise SimInputError(
             f"{cls.skill} cannot find its {cls.n_via} via node(s) in demonstrations; "
             "give them in the file's via_nodes entry"
         )
@@ -227,7 +229,7 @@ class SkillLayout(abc.ABC):
         """Quick check that start, goal and via points lie in the Panda's comfortable
         tool-down envelope: horizontal distance from the base axis in [0.25, 0.78] m and
         height above the table in [0.02, 0.65] m. The exact test is
-        :meth:`sim.tracker.Tracker.reach_errors` (IK), or ``unreachable_nodes`` in a report.
+        :meth:`sim.control.tracker.Tracker.reach_errors` (IK), or ``unreachable_nodes`` in a report.
         """
         pts = np.concatenate([v.reshape(-1, 3) for v in self.targets_in_base().values()])
         r = np.hypot(pts[:, 0], pts[:, 1])

@@ -30,14 +30,16 @@ import numpy as np
 from dm_control import mjcf
 
 from sim.exceptions import InvalidLayoutError
-from sim.frames import TaskFrame
+from sim.scene.frames import TaskFrame
 from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, shifted, vec3
 from sim.skills.props import Prop
-from sim.trajectory import validate_trajectory
+from sim.control.trajectory import validate_trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.robot import Robot
-    from sim.scene import Scene
+    from sim.robot.model import Robot
+    from sim.scene.scene import Scene
+
+__all__ = ["PickingLayout", "PickingMonitor", "Block", "Magnet", "HAND_CLEAR_X", "HAND_CLEAR_Y"]
 
 MAGNET_RADIUS = 0.02
 MAGNET_THICKNESS = 0.008

@@ -28,14 +28,16 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 import numpy as np
 from dm_control import mjcf
 
-from sim.exceptions import InvalidInputError, InvalidLayoutError
-from sim.frames import TaskFrame
+from sim.exceptions import SimInputError, InvalidLayoutError
+from sim.scene.frames import TaskFrame
 from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, shifted, vec3
 from sim.skills.props import Prop
-from sim.trajectory import validate_trajectory
+from sim.control.trajectory import validate_trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.scene import Scene
+    from sim.scene.scene import Scene
+
+__all__ = ["PressingLayout", "PressingMonitor", "PegBoard"]
 
 PEG_RADIUS = 0.012
 #: Peg length below the base top when pressed fully in (m).
@@ -141,7 +143,7 @@ class PressingLayout(SkillLayout):
         path last rose :data:`PRESS_SEPARATION` above its end."""
         high = np.nonzero(mean[:, 2] >= mean[-1, 2] + PRESS_SEPARATION)[0]
         if len(high) == 0 or high[-1] < 1:
-            raise InvalidInputError(
+            raise SimInputError(
                 "the pressing demonstrations do not show two presses: their mean path never rises "
                 f"{PRESS_SEPARATION} m above its end between them"
             )

@@ -25,6 +25,8 @@ from typing import Any, Sequence
 
 from dm_control import mjcf
 
+__all__ = ["Prop"]
+
 
 class Prop(abc.ABC):
     """A scene object that builds and owns its MJCF (see the module doc).

@@ -31,14 +31,16 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
 import numpy as np
 
-from sim.exceptions import InvalidInputError, InvalidLayoutError
-from sim.frames import TaskFrame
+from sim.exceptions import SimInputError, InvalidLayoutError
+from sim.scene.frames import TaskFrame
 from sim.skills.base import SkillLayout, TaskMonitor, Vec3, check_via_nodes, vec3
 from sim.skills.props import Prop
-from sim.trajectory import validate_trajectory
+from sim.control.trajectory import validate_trajectory
 
 if TYPE_CHECKING:  # pragma: no cover
-    from sim.scene import Scene
+    from sim.scene.scene import Scene
+
+__all__ = ["PushingLayout", "PushingMonitor", "SlidingLidBox"]
 
 #: Lid back face beyond the tool centre when shut (m), about the fingertips' half-width.
 PUSH_OFFSET = 0.012
@@ -159,7 +161,7 @@ class PushingLayout(SkillLayout):
         try:
             return [cls.behind_node(mean)]
         except InvalidLayoutError as exc:
-            raise InvalidInputError(f"the pushing demonstrations do not show a push: {exc}") from exc
+            raise SimInputError(f"the pushing demonstrations do not show a push: {exc}") from exc
 
     def monitor(self, scene: "Scene") -> "PushingMonitor":
         (box,) = scene.props

@@ -20,7 +20,7 @@ from __future__ import annotations
 import inspect
 from typing import TypeVar
 
-from sim.exceptions import InvalidInputError, UnknownSkillError
+from sim.exceptions import SimInputError, UnknownSkillError
 from sim.skills.base import SkillLayout
 
 __all__ = ["SKILLS", "register", "unregister", "get", "names", "descriptions", "default_via_nodes"]
@@ -35,21 +35,21 @@ def register(cls: S, *, replace: bool = False) -> S:
     """Add the skill class ``cls`` under ``cls.skill``; returns ``cls`` (usable as a decorator).
 
     Raises:
-        InvalidInputError (a ``ValueError``): ``cls`` is not a concrete
+        SimInputError (a ``ValueError``): ``cls`` is not a concrete
             :class:`SkillLayout` subclass (the message names the missing methods),
             ``cls.skill`` is not a non-empty name without commas, or the name is taken by
             another class and ``replace`` is false.
     """
     if not (isinstance(cls, type) and issubclass(cls, SkillLayout)):
-        raise InvalidInputError(f"a skill must be a SkillLayout subclass, got {cls!r}")
+        raise SimInputError(f"a skill must be a SkillLayout subclass, got {cls!r}")
     if inspect.isabstract(cls):
         missing = ", ".join(sorted(cls.__abstractmethods__))
-        raise InvalidInputError(f"skill class {cls.__name__} does not define {missing}")
+        raise SimInputError(f"skill class {cls.__name__} does not define {missing}")
     name = getattr(cls, "skill", None)
     if not isinstance(name, str) or not name or "," in name:
-        raise InvalidInputError(f"{cls!r} needs a class attribute skill: a non-empty name without commas")
+        raise SimInputError(f"{cls!r} needs a class attribute skill: a non-empty name without commas")
     if name in SKILLS and SKILLS[name] is not cls and not replace:
-        raise InvalidInputError(f"a skill named {name!r} is already registered ({SKILLS[name].__name__}); "
+        raise SimInputError(f"a skill named {name!r} is already registered ({SKILLS[name].__name__}); "
                                 "pick another name or pass replace=True")
     SKILLS[name] = cls
     return cls

@@ -1,0 +1,263 @@
+"""Success-rate benchmark: every method, every skill, K new scenes, in the sim.
+
+For each skill the demonstrations (embedded, or the RAIL recordings) are
+preprocessed once; each method learns from them, reproduces the task in the
+same K randomised scenes (:func:`sim.skills.variations.random_layouts`, same seed for
+every method) under the scene's start, goal and via points, and the arm
+tracks each reproduction (:func:`sim.track`). Methods: the paper's five
+weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
+``mccb``), the ProMP conditioned on the same points, and the DMP
+(goal-conditioned; via points not enforced, but scored).
+
+Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
+mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``) and
+``benchmark.md`` (success rate, and which of the verdict's checks fails most per method).
+Success is the verdict (:mod:`sim.verdict.checks`): every check passed. The fits (one task per
+(skill, method)) and then the scenes (one task each) run on a local process pool or
+on Ray (:mod:`mccb.parallel`); results do not depend on either, nor on the number
+of workers.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from mccb.datasets import rail_path
+from mccb.methods import METHODS, fit_methods
+from mccb.output import atomic_path
+from mccb.parallel import Executor, ExecutorSpec
+from mccb.tables import markdown_table as _markdown_table, write_csv
+from sim.api import RolloutSettings, Video
+from sim.jobs.config import BenchmarkConfig
+from sim.jobs.demonstrations import load_demonstrations
+from sim.jobs.planning import PlannedScene, plan_scenes, planned_tasks
+from sim.jobs.worker import make_sim_executor, run_scenes
+from sim.report.files import CELLS_DIR, save_demonstrations, save_scene, scene_files, scene_record
+from sim.report.html import write_benchmark_report
+from sim.robot.adapters import resolve_robot
+from sim.verdict.checks import most_failed
+
+__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "BenchmarkConfig", "write_tables", "markdown_table",
+           "write_report", "run", "COLUMNS"]
+
+COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
+           "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
+
+
+@dataclass(frozen=True)
+class BenchmarkRow:
+    source: str
+    skill: str
+    method: str
+    scenes: int
+    success_rate: float
+    via_hit_rate: float | None
+    mean_goal_error_m: float | None  # None when a scene diverged (no goal error)
+    mean_tracking_rmse_m: float
+    #: The verdict's check that failed in most scenes (sim.verdict.checks), and in how many.
+    most_failed_check: str | None = None
+    most_failed_count: int = 0
+
+
+def _demos_path(skill: str, source: str, rail_dir: str | None) -> str | None:
+    return None if source == "embedded" else str(rail_path(skill, rail_dir))
+
+
+def _reproduce_task(task: tuple[str, str, BenchmarkConfig]) -> tuple[np.ndarray, list[PlannedScene]]:
+    """Fit ``method`` on ``skill``'s demonstrations and reproduce it in the benchmark's K scenes.
+
+    Returns the preprocessed demonstrations (for the report's figures) and the planned scenes
+    (:func:`sim.jobs.planning.planned_tasks`: each with its task and whether the table bound was used).
+    """
+    skill, method, config = task
+    data = load_demonstrations(skill, _demos_path(skill, config.source, config.rail_dir))
+    reproducer = fit_methods(data.D, [method], data.via_nodes)[0][method]
+    scenes = plan_scenes(data, config.n_scenes, config.seed, config.placement)
+    return data.D, planned_tasks(reproducer, data, scenes, config.rollout)
+
+
+def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> BenchmarkRow:
+    hits = [v["hit"] for r in reports for v in r["via_points"]]
+    goals = [r["goal_error_m"] for r in reports]  # None when the rollout diverged
+    worst, count = most_failed(reports)
+    return BenchmarkRow(source, skill, method, len(reports), float(np.mean([r["success"] for r in reports])),
+                        float(np.mean(hits)) if hits else None,
+                        # a diverged scene has no goal error: the mean is then unknown, not 0.0 m (the best)
+                        None if None in goals else float(np.mean(goals)),
+                        float(np.mean([r["tracking_rmse_m"] for r in reports])), worst, count)
+
+
+def validate(config: BenchmarkConfig) -> None:
+    """Raise :class:`~sim.exceptions.SimInputError` for a bad benchmark request, before anything runs.
+
+    The config checked its own fields; here the executor (Ray importable), the robot (its files
+    found) and the RAIL folder (present, for ``source="rail"``) are checked too.
+    """
+    config.executor.check()
+    for s in config.skills:  # fail fast on a missing RAIL folder, before any process starts
+        _demos_path(s, config.source, config.rail_dir)
+
+
+def benchmark(config: BenchmarkConfig | None = None, *, executor: Executor | None = None,
+              on_done: Callable[[BenchmarkRow], None] | None = None, out: str | Path | None = None,
+              **deprecated: Any) -> list[BenchmarkRow]:
+    """Run the benchmark; rows ordered by skill, then method, as given.
+
+    Two rounds on the executor (``executor``, left open, or the one ``config.executor`` names,
+    made and closed here: a local pool, default every core, or Ray; see :mod:`mccb.parallel`):
+    one task per (skill, method) fits the method and reproduces it in the K scenes, then one
+    task per scene tracks it (:func:`sim.jobs.worker.track_scene`). Every task is pure and pinned
+    to one BLAS thread, so the rows do not depend on the executor or the worker count.
+
+    With ``out`` (a plain folder: ``mccb benchmark sim`` gives its run folder's staging folder),
+    every scene's report is written to ``out/cells/<skill>/<method>/scene_XX.json`` and the first
+    failing scene of each (skill, method) is filmed there (``scene_XX.mp4``, with its trace), in
+    a third round.
+
+    ``benchmark(skills=..., methods=..., n_scenes=..., workers=..., robot=..., limits=...)``, the
+    keyword form of earlier releases, still works for a release, with a ``DeprecationWarning``.
+    """
+    if config is None or deprecated:
+        config, executor = _deprecated_config(config, executor, deprecated)
+    if executor is None:
+        validate(config)
+    else:
+        for s in config.skills:
+            _demos_path(s, config.source, config.rail_dir)
+    if config.rollout.robot is not None:  # a bad robot fails here, before any process starts
+        robot = resolve_robot(config.rollout.robot)
+        robot.locate()
+        config = replace(config, rollout=replace(config.rollout, robot=robot))
+    n, pairs = config.n_scenes, config.pairs
+    pool = make_sim_executor(config.executor) if executor is None else executor
+    try:
+        fitted = pool.map(_reproduce_task, [(s, m, config) for s, m in pairs])
+        flat = [scene.task for _, scenes in fitted for scene in scenes]
+        left = [n] * len(pairs)
+        reports: list[list[dict | None]] = [[None] * n for _ in pairs]
+
+        def done(i: int, outcome) -> None:
+            p, k = divmod(i, n)
+            reports[p][k] = outcome.report
+            left[p] -= 1
+            if left[p] == 0 and on_done is not None:
+                on_done(_row(config.source, *pairs[p], reports[p]))
+
+        run_scenes(pool, flat, on_done=done)
+        if out is not None:
+            _write_cells(Path(out), pool, config, fitted, reports)
+    finally:
+        if executor is None:
+            pool.close()
+    return [_row(config.source, s, m, r) for (s, m), r in zip(pairs, reports)]
+
+
+def _write_cells(out: Path, pool: Executor, config: BenchmarkConfig, fitted, reports) -> None:
+    """Every scene's report per (skill, method) cell, and the first failing scene of each filmed."""
+    films = []
+    for (skill, method), (D, scenes), reps in zip(config.pairs, fitted, reports):
+        cell = out / CELLS_DIR / skill / method
+        cell.mkdir(parents=True, exist_ok=True)
+        save_demonstrations(cell, D)  # for the cell's report.html
+        for k, (scene, rep) in enumerate(zip(scenes, reps)):
+            save_scene(cell, scene_record(k, config.seed, scene.X, scene.table_bound_used, rep))
+        failed = [k for k, rep in enumerate(reps) if not rep["success"]]
+        if failed:  # the same rollout again, filmed (deterministic)
+            k = failed[0]
+            name = scene_files(k)["video"]
+            films.append((cell, k, scenes[k], replace(scenes[k].task, video=Video(name, k, config.n_scenes, method),
+                                                        trace=True)))
+    outcomes = run_scenes(pool, [task for *_, task in films])
+    for (cell, k, scene, task), outcome in zip(films, outcomes):
+        if outcome.video_bytes is not None:
+            with atomic_path(cell / Path(task.video.path).name) as tmp:
+                tmp.write_bytes(outcome.video_bytes)
+        save_scene(cell, scene_record(k, config.seed, scene.X, scene.table_bound_used, outcome.report),
+                   outcome.trace, outcome.trace_npz)
+
+
+#: ``benchmark``'s keyword arguments before :class:`~sim.jobs.config.BenchmarkConfig` (deprecated).
+_DEPRECATED_BENCHMARK = ("skills", "methods", "n_scenes", "seed", "source", "rail_dir", "workers", "address",
+                         "robot", "limits")
+
+
+def _deprecated_config(config: Any, executor: Any, old: dict[str, Any]) -> tuple[BenchmarkConfig, Executor | None]:
+    """The :class:`BenchmarkConfig` (and open executor) of the keyword form ``benchmark(skills=..., ...)``."""
+    if config is not None:
+        raise TypeError("benchmark() takes a BenchmarkConfig or the older keyword arguments, not both")
+    unknown = sorted(set(old) - set(_DEPRECATED_BENCHMARK))
+    if unknown:
+        raise TypeError(f"benchmark() got unexpected keyword argument(s) {', '.join(unknown)}")
+    if old:
+        warnings.warn("benchmark(skills=..., methods=..., ...) is deprecated; pass a sim.jobs.BenchmarkConfig",
+                      DeprecationWarning, stacklevel=3)
+    kind = executor if isinstance(executor, str) else "local"
+    rollout = RolloutSettings(robot=old.get("robot"), **({} if old.get("limits") is None else {"limits": old["limits"]}))
+    fields = {k: old[k] for k in ("skills", "methods", "n_scenes", "seed", "source", "rail_dir") if k in old}
+    config = BenchmarkConfig(**fields, rollout=rollout, executor=ExecutorSpec(kind, old.get("workers"), old.get("address")))
+    return config, None if isinstance(executor, str) or executor is None else executor
+
+
+def write_tables(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> tuple[Path, Path]:
+    """Write ``benchmark.csv`` and ``benchmark.md`` into ``out``."""
+    out = Path(out)
+    csv_path, md_path = out / "benchmark.csv", out / "benchmark.md"
+    # 6 significant digits and the csv module's "\r\n" line ends, as this file has always had.
+    write_csv(csv_path, COLUMNS, ([getattr(r, c) for c in COLUMNS] for r in rows),
+              float_format=lambda x: f"{x:.6g}", lineterminator="\r\n")
+    md_path.write_text(markdown_table(rows) + (f"\nWall time {wall_time_s:.1f} s.\n" if wall_time_s else ""))
+    return csv_path, md_path
+
+
+def markdown_table(rows: Sequence[BenchmarkRow]) -> str:
+    """Success rate (via-hit rate) per method and skill, one table per data source."""
+    lines = []
+    for source in dict.fromkeys(r.source for r in rows):
+        sub = [r for r in rows if r.source == source]
+        skills = list(dict.fromkeys(r.skill for r in sub))
+        methods = list(dict.fromkeys(r.method for r in sub))
+        n = sub[0].scenes
+        table = []
+        for m in methods:
+            cells = []
+            for s in skills:
+                r = next(x for x in sub if x.skill == s and x.method == m)
+                via = "" if r.via_hit_rate is None else f" ({r.via_hit_rate:.0%})"
+                cells.append(f"{r.success_rate:.0%}{via}")
+            table.append((m, *cells))
+        lines += [f"**{source} demonstrations**, {n} new scenes per skill: verdict passed, every check (via points hit)", "",
+                  _markdown_table(("method", *skills), table, align=("---",) + ("---:",) * len(skills)), ""]
+        # The verdict's most frequent failure per method (sim.verdict.checks), "-" when every scene passed.
+        failing = []
+        for m in methods:
+            cells = []
+            for s in skills:
+                r = next(x for x in sub if x.skill == s and x.method == m)
+                cells.append("-" if r.most_failed_check is None else f"{r.most_failed_check} ({r.most_failed_count})")
+            failing.append((m, *cells))
+        lines += ["Check that fails most (scenes):", "",
+                  _markdown_table(("method", *skills), failing, align=("---",) + ("---",) * len(skills)), ""]
+    return "\n".join(lines)
+
+
+def write_report(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | None = None) -> Path:
+    """Write ``out/report.html`` and each cell's page, from the cells :func:`benchmark` wrote into ``out``."""
+    return write_benchmark_report(out, [{"skill": r.skill, "method": r.method, "source": r.source,
+                                         "folder": f"{CELLS_DIR}/{r.skill}/{r.method}"} for r in rows], wall_time_s)
+
+
+def run(out: Path, config: BenchmarkConfig, on_done: Callable[[BenchmarkRow], None] | None = None
+        ) -> tuple[list[BenchmarkRow], float]:
+    """Benchmark and write the tables and report.html into the plain folder ``out``; returns rows and wall time."""
+    t0 = time.perf_counter()
+    rows = benchmark(config, on_done=on_done, out=out)
+    wall = time.perf_counter() - t0
+    write_tables(rows, out, wall)
+    write_report(rows, out, wall)
+    return rows, wall

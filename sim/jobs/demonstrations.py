@@ -1,0 +1,159 @@
+"""Where a skill's demonstrations come from, and what they say about its scenes.
+
+:func:`load_demonstrations` returns a :class:`DemonstrationSet`: the raw
+demonstrations (skill frame, metres), their duration, the via nodes the skill
+is learned and reproduced with, and the nominal scene layout around which new
+scenes are drawn. Sources:
+
+* ``None`` -- the embedded default demonstrations, recorded by
+  :class:`sim.jobs.demonstrator.Demonstrator` (``scripts/make_demos.py``) and
+  shipped in the package as ``sim/data/<skill>_demos.mat``;
+* a RAIL-format ``.mat`` file (the paper's recordings among them: picking in
+  the Panda base frame, pressing and pushing in the object's frame, which
+  the skill's task frame maps into the arm's workspace);
+* a ``.npz`` written by :meth:`Demonstrations.save_npz`.
+
+Via nodes (of :data:`N_NODES`): the file's own ``via_nodes`` entry if it has
+one, else what the skill class finds in the demonstrations' mean path
+(:meth:`SkillLayout.infer_via_nodes`: the paper's picking nodes 31 and 64, for
+pressing the node where the first press bottoms out, for pushing the node
+where the mean path has come down behind the lid); a skill that cannot find
+them says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy.io import loadmat
+
+from mccb.datasets import load_rail
+from mccb.preprocessing import preprocess
+from sim.exceptions import InvalidLayoutError, SimInputError
+from sim.skills import N_NODES, SkillLayout, layout_class
+
+__all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES", "infer_via_nodes"]
+
+
+@dataclass
+class DemonstrationSet:
+    """Demonstrations of one skill and what the job needs to know about them.
+
+    Attributes:
+        skill: The skill name.
+        raw: N arrays (T_i, 3), skill frame (m).
+        D: (N, 100, 3) the same preprocessed as in the paper (:func:`mccb.preprocess`).
+        duration: Mean demonstration duration (s).
+        via_nodes: Via nodes of the learned skill (of :data:`N_NODES`).
+        layout: Nominal scene: the skill's default for the embedded data, else
+            laid out from the demonstrations' mean path.
+        source: Where they came from (a path, or ``"embedded"``).
+    """
+
+    skill: str
+    raw: list[np.ndarray]
+    D: np.ndarray
+    duration: float
+    via_nodes: list[int]
+    layout: SkillLayout
+    source: str
+    extra: dict = field(default_factory=dict)
+
+
+def embedded_path(skill: str) -> Path:
+    """Path of the embedded demonstrations of ``skill`` (inside the installed package)."""
+    layout_class(skill)
+    local = Path(__file__).resolve().parents[1] / "data" / f"{skill}_demos.mat"
+    try:
+        candidate = Path(str(resources.files("sim") / "data" / f"{skill}_demos.mat"))
+    except (ModuleNotFoundError, TypeError):  # pragma: no cover
+        candidate = local
+    return candidate if candidate.is_file() else local
+
+
+def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | None]:
+    """Positions, times and optional via nodes from a .mat (RAIL) or .npz file."""
+    if not path.is_file():
+        raise SimInputError(f"demonstrations file not found: {path}")
+    if path.suffix.lower() == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                pos, times = f["positions"], f["times"]
+                via_raw = f["via_nodes"] if "via_nodes" in f.files else None
+        except (OSError, ValueError, KeyError) as exc:
+            raise SimInputError(f"{path} is not a demonstrations .npz (positions, times): {exc}") from exc
+        if pos.ndim != 3 or times.shape != pos.shape[:2]:
+            raise SimInputError(f"{path}: positions must be (N, T, 3) and times (N, T); got {pos.shape}, "
+                                    f"{times.shape}")
+        return list(pos), list(times), None if via_raw is None else _whole_nodes(via_raw, path)
+    positions, times = load_rail(path, return_time=True)
+    via = None
+    try:
+        m = loadmat(path, variable_names=["via_nodes"])
+    except Exception:  # noqa: BLE001 - the optional entry; load_rail already validated the file
+        m = {}
+    if "via_nodes" in m:
+        via = _whole_nodes(m["via_nodes"], path)
+    return positions, times, via
+
+
+def _whole_nodes(values, path: Path) -> list[int]:
+    """Via nodes stored in a file: whole numbers, never silently truncated (31.7 is not node 31)."""
+    v = np.ravel(np.asarray(values))
+    if v.dtype.kind not in "iuf" or not np.all(np.isfinite(v)) or np.any(v != np.round(v)):
+        raise SimInputError(f"{path}: via_nodes must be whole node indices, got {v.tolist()}")
+    return [int(x) for x in v]
+
+
+def infer_via_nodes(skill: str, D: np.ndarray) -> list[int]:
+    """The via nodes for preprocessed demonstrations D (N, 100, 3) without a ``via_nodes``
+    entry: the skill class's :meth:`~sim.skills.base.SkillLayout.infer_via_nodes` of their mean."""
+    return layout_class(skill).infer_via_nodes(np.asarray(D, float).mean(axis=0))
+
+
+def load_demonstrations(skill: str, path: str | Path | None = None) -> DemonstrationSet:
+    """Load a skill's demonstrations (see the module doc).
+
+    Raises:
+        SimInputError: an unknown skill (the message lists the valid ones),
+            a missing or malformed file, demonstrations that are not 3-D, or
+            demonstrations whose scene cannot be laid out in the arm's
+            workspace (the message names the point).
+    """
+    cls = layout_class(skill)
+    source = "embedded" if path is None else str(path)
+    file = embedded_path(skill) if path is None else Path(path)
+    if path is None and not file.is_file():
+        raise SimInputError(f"the embedded {skill} demonstrations are missing ({file}); reinstall mccb or "
+                                "regenerate them with scripts/make_demos.py")
+    positions, times, via = _read(file)
+    dims = {p.shape[1] for p in positions}
+    if dims != {3}:
+        raise SimInputError(f"{file}: {skill} demonstrations must be 3-D tool positions, got dimension "
+                                f"{sorted(dims)}")
+    if len(positions) < 2:
+        raise SimInputError(f"{file}: at least two demonstrations are needed, found {len(positions)}")
+    duration = float(np.mean([t[-1] - t[0] for t in times]))
+    D = preprocess(positions, n_nodes=N_NODES, align=True, smooth=True)
+    if via is None:
+        via = infer_via_nodes(skill, D)
+    if any(not 0 < v < N_NODES - 1 for v in via):
+        raise SimInputError(f"{file}: via nodes {via} must lie strictly inside [0, {N_NODES - 1}]")
+    expected = cls.n_via
+    if len(via) != expected:
+        raise SimInputError(f"{file}: {skill} needs {expected} via node(s), the file gives {via}")
+    if path is None:
+        layout = cls()
+    else:
+        mean = D.mean(axis=0)
+        try:
+            layout = cls.from_trajectory(mean, via)
+        except InvalidLayoutError as exc:
+            raise SimInputError(
+                f"{file}: the demonstrations' {skill} scene does not fit the arm's workspace: {exc}"
+            ) from exc
+    return DemonstrationSet(skill, positions, D, duration, list(via), layout, source)
+

@@ -1,0 +1,20 @@
+"""The MuJoCo world: the arena (table, lights, cameras), the robot in it, and a skill's props.
+
+========================  ==============================================================
+module                    what it holds
+========================  ==============================================================
+:mod:`~sim.scene.frames`  :class:`TaskFrame`: where a skill's coordinates sit in the base frame
+:mod:`~sim.scene.arena`   the table, floor, lights and named cameras (:data:`CAMERAS`)
+:mod:`~sim.scene.scene`   :class:`Scene`: arena, robot and props compiled, ready to step
+:mod:`~sim.scene.cache`   :class:`SceneCache`: one compiled scene re-posed for new layouts
+========================  ==============================================================
+"""
+
+from __future__ import annotations
+
+from sim.scene.arena import CAMERAS
+from sim.scene.cache import SceneCache
+from sim.scene.frames import TaskFrame
+from sim.scene.scene import Scene
+
+__all__ = ["CAMERAS", "Scene", "SceneCache", "TaskFrame"]

@@ -1,0 +1,113 @@
+"""The limits of the verdict: what "safe to try on the real arm" means, in numbers.
+
+:class:`Limits` is a small frozen dataclass; every field is one check's threshold (see
+:mod:`sim.verdict.checks`, the registry that names which field each check reads). Change them
+from Python (``sim.RolloutSettings(limits=Limits(max_contact_force_n=40))``, or
+``DEFAULT_LIMITS.replace(max_contact_force_n=40)``) or from the command line (``--limits
+FILE.json`` holding a JSON object of the fields to change, and ``--via-tolerance M``).
+
+Why each default:
+
+``via_tolerance_m = 0.01``
+    A via point is a prop the tool must touch (a magnet, a peg, the lid's edge); 1 cm is
+    about the tool's own half-width (the fingertip pads are 21 mm wide), beyond which the
+    tool misses the prop on the real arm.
+``goal_tolerance_m = 0.01``
+    Same reason for the goal (the place pad, the second peg, the closed lid).
+``max_unreachable_nodes = 0``
+    A node the arm's kinematics cannot reach (the tool-down IK reference misses it by
+    more than the tracker's ``reach_tolerance``, 1 cm) is a plan the arm cannot follow.
+``max_tracking_error_m = 0.02``
+    Largest distance between achieved and commanded tool position at the same instant.
+    A follow-able plan is tracked within a few millimetres (the servos' lag, a peg's
+    friction); 2 cm -- twice the via tolerance -- is far more than that and far less than
+    the 0.1-2 m of a plan through the table or out of reach.
+``max_contact_force_n = 20``
+    Largest normal force of a single contact between the robot and a prop or the table.
+    Pressing a peg or closing the lid takes under 1 N in the sim (the props' friction is
+    a few newtons, spread over several contacts); 20 N is libfranka's default Cartesian
+    collision threshold (``setCollisionBehavior`` in its examples), where the real arm
+    stops with a reflex. A tool driven into the table or a prop reaches 50-500 N.
+``joint_limit_tolerance_rad = 0.001``
+    Largest excursion of an arm joint past its position range. MuJoCo's joint limits are
+    soft: a joint resting against its limit sinks in by ~1e-5 rad; 1 mrad means the arm
+    was driven into the stop, which the real arm refuses with a reflex error.
+``max_velocity_ratio = 1.0``
+    Largest arm joint speed as a fraction of Franka's datasheet limit (2.175 rad/s for
+    joints 1-4, 2.61 rad/s for 5-7): above 1 the real controller aborts.
+``end_stop_tolerance_m = 0.003``
+    Largest excursion of a prop's joint (a peg's slide, the lid's slide) past its end stop.
+    The props' stops are soft: a peg pressed fully home sinks up to ~1 mm into its stop as
+    the tool arrives; 3 mm (a tenth of the default 30 mm peg travel) means it was rammed
+    into the stop, which would break the real peg or its base.
+``max_physics_warnings = 0``
+    Any MuJoCo warning (contact buffer full, bad acceleration, ...) or a diverged state
+    means the numbers above cannot be trusted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sim.exceptions import InvalidLimitsError
+
+__all__ = ["Limits", "DEFAULT_LIMITS", "InvalidLimitsError"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Thresholds of the verdict's checks (SI units); see the module doc for why each default."""
+
+    via_tolerance_m: float = 0.01
+    goal_tolerance_m: float = 0.01
+    max_unreachable_nodes: int = 0
+    max_tracking_error_m: float = 0.02
+    max_contact_force_n: float = 20.0
+    joint_limit_tolerance_rad: float = 0.001
+    max_velocity_ratio: float = 1.0
+    end_stop_tolerance_m: float = 0.003
+    max_physics_warnings: int = 0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0:
+                raise InvalidLimitsError(f"limit {f.name} must be a finite number >= 0, got {value!r}")
+            if f.type in ("int", int) and int(value) != value:
+                raise InvalidLimitsError(f"limit {f.name} must be a whole number, got {value!r}")
+        if self.via_tolerance_m <= 0 or self.goal_tolerance_m <= 0:
+            raise InvalidLimitsError("via_tolerance_m and goal_tolerance_m must be positive distances")
+
+    def replace(self, **changes: Any) -> "Limits":
+        """A copy with ``changes``; unknown names raise :class:`InvalidLimitsError`."""
+        known = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise InvalidLimitsError(f"unknown limit(s) {unknown}; known: {', '.join(sorted(known))}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, path: str | Path, base: "Limits | None" = None) -> "Limits":
+        """``base`` (default :data:`DEFAULT_LIMITS`) with the fields of a JSON object file."""
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except OSError as exc:
+            raise InvalidLimitsError(f"cannot read the limits file {str(path)!r}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise InvalidLimitsError(f"limits file {str(path)!r} is not valid JSON: {exc}") from None
+        if not isinstance(data, dict):
+            raise InvalidLimitsError(f"limits file {str(path)!r} must hold a JSON object of limit names to numbers")
+        return (base or DEFAULT_LIMITS).replace(**data)
+
+
+DEFAULT_LIMITS = Limits()
