@@ -34,6 +34,34 @@ class SolverError(MCCBError, RuntimeError):
     """A numerical solver stopped without reaching its stated tolerance."""
 
 
+class OutputPathError(InvalidInputError):
+    """An output file or folder cannot be used: missing or unwritable folder, a folder given as a file, ..."""
+
+
+class OutputLockedError(OutputPathError):
+    """Another mccb run holds the lock of the output folder."""
+
+
+class NoSpaceError(MCCBError, OSError):
+    """The disk (or the quota) filled up while mccb wrote a file; the message names the file."""
+
+    def __str__(self) -> str:
+        return self.strerror or super().__str__()
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGTERM, SIGHUP) ended a command: it unwinds like Ctrl-C, so every clean-up runs.
+
+    Attributes:
+        signum: The signal's number; the command line exits with 128 + signum.
+    """
+
+    def __init__(self, signum: int, name: str = "") -> None:
+        super().__init__(name or f"signal {signum}")
+        self.signum = signum
+        self.name = name or f"signal {signum}"
+
+
 class MissingDependencyError(MCCBError, ImportError):
     """An optional dependency is not installed; the message names the extra that brings it."""
 

@@ -467,17 +467,17 @@ def test_workers_are_capped_at_the_number_of_tasks(tmp_path, monkeypatch, capsys
     assert (tmp_path / "b" / "benchmark.csv").read_text().startswith("source,skill,method")
 
 
-@pytest.mark.slow
-def test_a_stray_cell_file_is_not_overwritten_without_force(tmp_path, capsys):
+def test_a_stray_cell_file_is_never_overwritten(tmp_path, capsys):
+    """Issue 27: a file no manifest lists is not an earlier run's, so --force does not remove it either."""
     out = tmp_path / "bench"
     stray = out / "cells" / "pressing" / "mccb" / "scene_00.json"
     stray.parent.mkdir(parents=True)
     stray.write_text("my own notes on this scene\n")  # no manifest lists it: not a run's file
     args = ["benchmark", "sim", "--skills", "pressing", "--methods", "mccb", "--scenes", "1", "--out", str(out)]
-    assert main(args) == 2
-    err = capsys.readouterr().err
-    assert "cells/pressing/mccb/scene_00.json" in err and "--force" in err, err
-    assert stray.read_text() == "my own notes on this scene\n"
-    assert main([*args, "--force"]) == 0  # replaced only when asked to
-    assert json.loads(stray.read_text())["report"]["skill"] == "pressing"
-    assert "cells/pressing/mccb/scene_00.json" in read_manifest(out)["files"]
+    for extra in ([], ["--force"]):
+        assert main([*args, *extra]) == 2
+        err = capsys.readouterr().err
+        assert "cells/pressing/mccb/scene_00.json" in err and "mccb did not write" in err, err
+        assert stray.read_text() == "my own notes on this scene\n"
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == [
+        "cells", "cells/pressing", "cells/pressing/mccb", "cells/pressing/mccb/scene_00.json"]
