@@ -18,8 +18,9 @@ The RAIL skills load the same way from their ``.mat`` files:
 
 from __future__ import annotations
 
-from mccb import coordinates, datasets, methods, metrics, scoring
-from mccb.coordinates import CARTESIAN, LAPLACIAN, TANGENT, Coordinate, LinearCoordinate
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from mccb.exceptions import (
     InfeasibleProblemError,
     InvalidInputError,
@@ -29,8 +30,41 @@ from mccb.exceptions import (
     SolverError,
     NotFittedError,
 )
-from mccb.model import MCCB, PRESETS
-from mccb.preprocessing import preprocess
+
+if TYPE_CHECKING:
+    from mccb import coordinates, datasets, methods, metrics, scoring
+    from mccb.coordinates import CARTESIAN, LAPLACIAN, TANGENT, Coordinate, LinearCoordinate
+    from mccb.model import MCCB, PRESETS
+    from mccb.preprocessing import preprocess
+
+# The numerical modules (numpy, scipy, scikit-learn: about 2 s) load at their first use, not with
+# the package: ``mccb --help`` answers at once, and the command line has its signal handlers in
+# place before they load, so Ctrl-C or SIGTERM while they load is one line, not a traceback.
+_LAZY = {
+    "coordinates": "mccb.coordinates", "datasets": "mccb.datasets", "methods": "mccb.methods",
+    "metrics": "mccb.metrics", "scoring": "mccb.scoring",
+    "CARTESIAN": "mccb.coordinates", "LAPLACIAN": "mccb.coordinates", "TANGENT": "mccb.coordinates",
+    "Coordinate": "mccb.coordinates", "LinearCoordinate": "mccb.coordinates",
+    "MCCB": "mccb.model", "PRESETS": "mccb.model", "preprocess": "mccb.preprocessing",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        globals()[name] = _version()
+        return globals()[name]
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'mccb' has no attribute {name!r}")
+    loaded = importlib.import_module(module)
+    value = loaded if module == f"mccb.{name}" else getattr(loaded, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY, "__version__"})
+
 
 def _version() -> str:
     # One version string: pyproject.toml's, read from the installed metadata.
@@ -41,8 +75,6 @@ def _version() -> str:
     except PackageNotFoundError:  # a source tree that was never installed
         return "0+unknown"
 
-
-__version__ = _version()
 
 __all__ = [
     "MCCB",

@@ -10,12 +10,18 @@ arguments, so one command never imports what another needs.
 
 Exit codes, for every command:
 
-====  =================================================================
-0     done, and the task passed
-1     the command ran and the task failed (its report says why)
-2     bad input or environment: one line ``mccb COMMAND: error: ...``
-130   interrupted (Ctrl-C): one line, the run's partial outputs removed
-====  =================================================================
+=======  ==============================================================
+0        done, and the task passed
+1        the command ran and the task failed (its report says why)
+2        bad input or environment: one line ``mccb COMMAND: error: ...``
+130      interrupted (Ctrl-C): one line, the run's partial outputs removed
+128 + N  ended by signal N (143 SIGTERM: ``kill``, ``timeout``, a cancelled CI job;
+         129 SIGHUP: a closed terminal): the same clean-up and one line as Ctrl-C
+=======  ==============================================================
+
+The signals are handled from the first line of :func:`main` on (:mod:`mccb.signals`), before
+the numerical libraries load: they unwind the command like Ctrl-C, so the workers are stopped,
+the output folder's lock released and its partial and temporary files removed.
 """
 
 from __future__ import annotations
@@ -23,12 +29,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 from dataclasses import dataclass
-from importlib import metadata
 from typing import Any, Callable, Sequence
 
-from mccb.exceptions import MCCBError
+from mccb import signals
+from mccb.exceptions import Interrupted, MCCBError
 
 __all__ = ["main", "Parser", "UsageError", "CORE_COMMANDS", "ENTRY_POINT_GROUP", "commands", "echo"]
 
@@ -88,6 +95,8 @@ class Command:
 
 def commands() -> dict[tuple[str, ...], Command]:
     """Every command: the core's and those contributed through :data:`ENTRY_POINT_GROUP`."""
+    from importlib import metadata  # 30 ms: after the signal handlers (mccb.signals)
+
     found = {w: Command(w, (lambda m=m: importlib.import_module(m))) for w, m in CORE_COMMANDS.items()}
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
         words = tuple(ep.name.split("."))
@@ -176,47 +185,70 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Every command runs with numerical libraries (BLAS, OpenMP) at one thread, as in every
     worker process (:mod:`mccb.parallel`): the same numbers, and no oversubscription, on a
-    busy machine.
+    busy machine. SIGINT, SIGTERM and SIGHUP unwind it (:mod:`mccb.signals`).
     """
-    from mccb.parallel import single_threaded
-
-    with single_threaded():
-        return _dispatch(argv)
-
-
-def _dispatch(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    table = commands()
-    selected = _selected(argv, table)
-    prog = " ".join(("mccb", *selected))
-    try:
+    prog = "mccb"
+    with signals.unwinding():
         try:
-            parser = build_parser(table, selected if selected in table else ())
-            if not argv:
-                parser.print_help()
-                return EXIT_OK
-            args = parser.parse_args(argv)
-        except SystemExit as exc:  # --help, --version
-            return int(exc.code or 0)
-        run = getattr(args, "_run", None)
-        if run is None:  # a group without its command
-            words = ", ".join(sorted({w[len(selected)] for w in table if w[:len(selected)] == selected
-                                      and len(w) > len(selected)}))
-            raise UsageError(prog, f"choose a command: {words}")
-        return int(run(args))
-    except UsageError as exc:
+            table = commands()
+            prog = " ".join(("mccb", *_selected(argv, table)))
+            from mccb.parallel import single_threaded  # numpy and threadpoolctl: after the handlers
+
+            with single_threaded():
+                return _dispatch(argv, table, prog)
+        except BaseException as exc:  # noqa: B902 - every outcome becomes an exit code
+            try:
+                return _report(prog, exc)
+            except KeyboardInterrupt as again:  # a signal while reporting the first outcome
+                return _report(prog, again)
+
+
+def _dispatch(argv: list[str], table: dict[tuple[str, ...], Command], prog: str) -> int:
+    selected = _selected(argv, table)
+    try:
+        parser = build_parser(table, selected if selected in table else ())
+        if not argv:
+            parser.print_help()
+            return EXIT_OK
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version
+        return int(exc.code or 0)
+    signals.check()  # a signal that a library swallowed while the command's modules loaded
+    run = getattr(args, "_run", None)
+    if run is None:  # a group without its command
+        words = ", ".join(sorted({w[len(selected)] for w in table if w[:len(selected)] == selected
+                                  and len(w) > len(selected)}))
+        raise UsageError(prog, f"choose a command: {words}")
+    return int(run(args))
+
+
+def _report(prog: str, exc: BaseException) -> int:
+    """The one line and the exit code of a command that raised ``exc`` (re-raised if it is a bug)."""
+    signum = exc.signum if isinstance(exc, Interrupted) else signals.received()
+    if isinstance(exc, KeyboardInterrupt) or signum is not None:
+        # a signal: also when a worker it killed first made the pool fail with another error
+        signum = signal.SIGINT if signum is None else signum
+        how = "interrupted" if signum == signal.SIGINT else f"interrupted by {signals.signal_name(signum)}"
+        echo(f"{prog}: {how}; the partial outputs were removed", file=sys.stderr)
+        return signals.exit_code(signum)
+    if isinstance(exc, UsageError):
         echo(f"{exc.prog}: error: {_one_line(exc)} (see {exc.prog} --help)", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        echo(f"{prog}: interrupted; the partial outputs were removed", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except MCCBError as exc:
+    if isinstance(exc, MCCBError):
         echo(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
-    except OSError as exc:  # the environment: a full disk, a folder made read-only during the run, ...
+    if isinstance(exc, MemoryError):  # an allocation no budget check foresaw: still one line
+        echo(f"{prog}: error: out of memory ({_one_line(exc)}); the partial outputs were removed", file=sys.stderr)
+        return EXIT_USAGE
+    if isinstance(exc, OSError):  # the environment: a full disk, a folder made read-only during the run, ...
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
         echo(f"{prog}: error: {exc.strerror or _one_line(exc)}{where}", file=sys.stderr)
         return EXIT_USAGE
+    if isinstance(exc, SystemExit):  # sys.exit(code) in a command
+        code = exc.code
+        return EXIT_OK if code is None else code if type(code) is int else EXIT_FAILED
+    raise exc  # a bug in mccb: its traceback is what a report needs
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,7 +18,11 @@ bit-identical numbers and two workers do not oversubscribe two cores. The first
 task to fail cancels those not yet started and its exception is raised (for Ray,
 as the task's own exception type). Ctrl-C reaches only the calling process (local
 workers ignore SIGINT), which stops the workers at once instead of letting them
-finish their tasks.
+finish their tasks; so does any exception that ends a map, such as the
+:class:`~mccb.exceptions.Interrupted` that SIGTERM or SIGHUP raise in a command
+(:mod:`mccb.signals`). Workers keep the default action of SIGTERM and SIGHUP (they
+end), and a stopped pool's workers are reaped before the exception goes on: none
+outlives the run. A pool never has more processes than the map has tasks.
 
 >>> run_ordered(abs, [-3, 2, -1], workers=1)
 [3, 2, 1]
@@ -107,8 +111,16 @@ class _ContextExecutor:
         self.close()
 
 
-def _ignore_sigint() -> None:
+#: Seconds a stopped worker has to end after SIGTERM before it is killed.
+TERMINATE_GRACE_S = 5.0
+
+
+def _worker_signals() -> None:
+    """A worker's signals: Ctrl-C is the parent's to handle; SIGTERM and SIGHUP end it (a forked
+    worker would otherwise inherit the parent's handlers, which unwind instead of ending)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
 
 
 def _in_process(func: Callable[[T], R], tasks: Sequence[T], on_done) -> list[R]:
@@ -135,30 +147,41 @@ class LocalExecutor(_ContextExecutor):
         self.workers = all_cores() if workers is None else check_positive_int(workers, "workers")
         self.start_method, self.preload = start_method, tuple(preload)
         self._pool: ProcessPoolExecutor | None = None
+        self._size = 0  # processes of the running pool
 
-    def _start(self) -> ProcessPoolExecutor:
-        """The pool; ``start_method`` ``"forkserver"`` forks workers from a clean server process
-        that imported ``preload`` (for a parent whose state must not be forked, e.g. an OpenGL context)."""
+    def _start(self, size: int) -> ProcessPoolExecutor:
+        """A pool of ``size`` processes; ``start_method`` ``"forkserver"`` forks workers from a clean
+        server process that imported ``preload`` (for a parent whose state must not be forked, e.g. an
+        OpenGL context)."""
         if self.start_method is None:
-            return ProcessPoolExecutor(max_workers=self.workers, initializer=_ignore_sigint)
+            return ProcessPoolExecutor(max_workers=size, initializer=_worker_signals)
         import multiprocessing
 
         ctx = multiprocessing.get_context(self.start_method)
         if self.start_method == "forkserver" and self.preload:
             ctx.set_forkserver_preload(list(self.preload))
-        return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=_ignore_sigint)
+        return ProcessPoolExecutor(max_workers=size, mp_context=ctx, initializer=_worker_signals)
+
+    def _pool_for(self, n_tasks: int) -> ProcessPoolExecutor:
+        """The running pool, grown (restarted) if this map could use more of ``workers`` than it has;
+        never more processes than tasks (``LocalExecutor(1000)`` on 7 tasks starts 7)."""
+        size = min(self.workers, n_tasks)
+        if self._pool is not None and self._size < size:
+            self.close()
+        if self._pool is None:
+            self._pool, self._size = self._start(size), size
+        return self._pool
 
     def map(self, func: Callable[[T], R], tasks: Sequence[T],
             on_done: Callable[[int, R], None] | None = None) -> list[R]:
         tasks = list(tasks)
         if self.workers == 1 or len(tasks) <= 1:
             return _in_process(func, tasks, on_done)
-        if self._pool is None:
-            self._pool = self._start()
+        pool = self._pool_for(len(tasks))
         call = pinned(func)
         out: list[Any] = [None] * len(tasks)
         try:
-            futures: dict[Future, int] = {self._pool.submit(call, t): i for i, t in enumerate(tasks)}
+            futures: dict[Future, int] = {pool.submit(call, t): i for i, t in enumerate(tasks)}
             pending: Iterable[Future] = set(futures)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -171,22 +194,34 @@ class LocalExecutor(_ContextExecutor):
                     if on_done is not None:
                         on_done(i, out[i])
         except BaseException:
-            self._terminate()  # a failed task or Ctrl-C: stop the other workers now, not after their tasks
+            self._terminate()  # a failed task, Ctrl-C or a signal: stop the other workers now, not after their tasks
             raise
         return out
 
     def _terminate(self) -> None:
-        pool, self._pool = self._pool, None
+        """Stop every worker now (SIGTERM, then SIGKILL after :data:`TERMINATE_GRACE_S`) and reap them."""
+        pool, self._pool, self._size = self._pool, None, 0
         if pool is None:
             return
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        for proc in procs:
             proc.terminate()
+        for proc in procs:
+            proc.join(TERMINATE_GRACE_S)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
         pool.shutdown(wait=False, cancel_futures=True)
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+            pool, self._pool, self._size = self._pool, None, 0
+            try:
+                pool.shutdown(wait=True, cancel_futures=True)
+            except BaseException:  # a signal while waiting for the workers: stop them instead
+                self._pool = pool
+                self._terminate()
+                raise
 
 
 def _ray_call(func: Callable[[T], R], task: T) -> R:
@@ -252,19 +287,22 @@ class RayExecutor(_ContextExecutor):
         index = {ref: i for i, ref in enumerate(refs)}
         out: list[Any] = [None] * len(refs)
         pending = list(refs)
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for ref in done:
-                try:
-                    result = ray.get(ref)
-                except ray.exceptions.RayTaskError as exc:
-                    for other in pending:
-                        ray.cancel(other)
-                    raise exc.as_instanceof_cause() from None
-                i = index[ref]
-                out[i] = result
-                if on_done is not None:
-                    on_done(i, result)
+        try:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                for ref in done:
+                    try:
+                        result = ray.get(ref)
+                    except ray.exceptions.RayTaskError as exc:
+                        raise exc.as_instanceof_cause() from None
+                    i = index[ref]
+                    out[i] = result
+                    if on_done is not None:
+                        on_done(i, result)
+        except BaseException:  # a failed task, Ctrl-C or a signal: the tasks not yet done are cancelled
+            for other in pending:
+                ray.cancel(other)
+            raise
         return out
 
     def close(self) -> None:

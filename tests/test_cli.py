@@ -136,8 +136,12 @@ def test_sim_errors_are_mccb_errors():
 
 def test_the_dispatcher_catches_the_mccb_tree_not_value_error():
     tree = ast.parse((ROOT / "mccb" / "cli.py").read_text())
-    # main() pins the thread pools and hands over to _dispatch(), which holds the handlers
-    main_fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_dispatch")
-    caught = {n.id for h in ast.walk(main_fn) if isinstance(h, ast.ExceptHandler)
-              for n in ast.walk(h.type) if isinstance(n, ast.Name)}
-    assert caught == {"UsageError", "KeyboardInterrupt", "MCCBError", "OSError", "SystemExit"}
+    # main() catches every outcome and hands it to _report(), which maps the mccb tree, signals and the
+    # environment to exit codes and re-raises the rest (a ValueError from numpy is a bug: its traceback)
+    report = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "_report")
+    checked = {n.id for call in ast.walk(report) if isinstance(call, ast.Call)
+               and getattr(call.func, "id", None) == "isinstance" for n in ast.walk(call.args[1])
+               if isinstance(n, ast.Name)}
+    assert checked == {"Interrupted", "UsageError", "KeyboardInterrupt", "MCCBError", "MemoryError", "OSError",
+                       "SystemExit"}
+    assert any(isinstance(n, ast.Raise) for n in ast.walk(report))

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from mccb.cli import main
-from mccb.exceptions import NoSpaceError, OutputLockedError, OutputPathError
+from mccb.exceptions import InvalidInputError, NoSpaceError, OutputLockedError, OutputPathError
 from mccb.output import LOCK, MANIFEST, RunFolder, atomic_path, check_input_file, read_manifest, write_text
 
 CELLS = "cells/*/*/*"
@@ -145,7 +145,7 @@ def test_an_out_that_is_a_dangling_link_or_a_loop_is_named_as_such(tmp_path, mak
 def test_input_files_that_are_devices_or_dangling_links_are_named_as_such(tmp_path):
     (tmp_path / "zero.json").symlink_to("/dev/zero")
     (tmp_path / "gone.json").symlink_to(tmp_path / "nowhere.json")
-    with pytest.raises(OutputPathError.__mro__[1], match="is a device, not a file"):
+    with pytest.raises(InvalidInputError, match="is a device, not a file"):
         check_input_file(tmp_path / "zero.json", "--robot")
     with pytest.raises(ValueError, match="is a link to .*nowhere.json, which does not exist"):
         check_input_file(tmp_path / "gone.json", "--robot")
