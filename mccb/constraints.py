@@ -19,7 +19,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
-from mccb.validation import check_via_nodes
+from mccb.validation import MAX_MAGNITUDE, as_real_array, check_magnitude, check_via_nodes
 
 __all__ = ["PointConstraints", "Bounds", "ViaPoints", "batch_points"]
 
@@ -29,14 +29,14 @@ ViaPoints = Union[Mapping[int, Sequence[float]], Sequence[tuple[int, Sequence[fl
 
 def _point(value, n_dims: int, what: str) -> np.ndarray:
     try:
-        p = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{what} must be a point of {n_dims} numbers, got {value!r}") from exc
+        p = as_real_array(value, what)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{what} must be a point of {n_dims} real numbers, got {value!r} ({exc})") from None
     if p.shape != (n_dims,):
         raise InvalidInputError(f"{what} must be a point of dimension {n_dims}, got shape {p.shape}")
     if not np.all(np.isfinite(p)):
         raise InvalidInputError(f"{what} must be finite, got {p}")
-    return p
+    return check_magnitude(p, what)
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ def batch_points(starts, goals, via, n_nodes: int, n_dims: int) -> tuple[np.ndar
         if any(k != keys[0] for k in keys):
             raise InvalidInputError("every reproduction of a batch needs via points at the same nodes; "
                                     "group them by via nodes or call reproduce() for each")
-        via = {k: np.stack([np.asarray(r[k], dtype=float) for r in rows]) for k in keys[0]} if B else {}
+        via = {k: np.stack([as_real_array(r[k], f"via point at node {k}") for r in rows]) for k in keys[0]} if B else {}
     items: dict[int, np.ndarray] = {}
     for node, points in via.items():
         if isinstance(node, (bool, np.bool_)) or int(node) != node:
@@ -143,9 +143,9 @@ def batch_points(starts, goals, via, n_nodes: int, n_dims: int) -> tuple[np.ndar
 
 def _batch_array(value, B: int | None, n_dims: int, what: str) -> np.ndarray:
     try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{what} must be numbers of shape (B, {n_dims})") from exc
+        a = as_real_array(value, what)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{what} must be real numbers of shape (B, {n_dims}): {exc}") from None
     if B is not None and a.shape == (n_dims,):
         a = np.broadcast_to(a, (B, n_dims))
     if a.ndim != 2 or a.shape[1] != n_dims or (B is not None and a.shape[0] != B):
@@ -153,7 +153,7 @@ def _batch_array(value, B: int | None, n_dims: int, what: str) -> np.ndarray:
         raise InvalidInputError(f"{what} must have shape {want}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise InvalidInputError(f"{what} must be finite; row {np.argwhere(~np.isfinite(a))[0][0]} is not")
-    return a
+    return check_magnitude(a, what)
 
 
 @dataclass(frozen=True)
@@ -182,9 +182,12 @@ class Bounds:
             t, d = bad[0]
             raise InfeasibleProblemError(f"lower bound {lo[t, d]} exceeds upper bound {hi[t, d]} at node {t}, axis {d}")
         if max_step is not None:
-            max_step = float(max_step)
+            max_step = float(as_real_array(max_step, "max_step"))
             if not np.isfinite(max_step) or max_step <= 0:
                 raise InvalidInputError(f"max_step must be a positive finite number, got {max_step}")
+            if max_step > MAX_MAGNITUDE:
+                raise InvalidInputError(f"max_step {max_step:.3g} is larger than mccb computes with "
+                                        f"({MAX_MAGNITUDE:.0e}); leave it out for no limit on the step")
         return cls(lower=lo, upper=hi, max_step=max_step)
 
     @staticmethod
@@ -192,9 +195,10 @@ class Bounds:
         if value is None:
             return np.full((n_nodes, n_dims), fill)
         try:
-            b = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(f"{what} must be numbers of shape ({n_dims},) or ({n_nodes}, {n_dims})") from exc
+            b = as_real_array(value, what)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{what} must be real numbers of shape ({n_dims},) or ({n_nodes}, {n_dims}): "
+                                    f"{exc}") from None
         if b.shape == (n_dims,):
             b = np.broadcast_to(b, (n_nodes, n_dims)).copy()
         if b.shape != (n_nodes, n_dims):
@@ -203,6 +207,10 @@ class Bounds:
             raise InvalidInputError(f"{what} contains NaN; use -inf/inf for an unbounded axis")
         if fill < 0 and np.any(b == np.inf) or fill > 0 and np.any(b == -np.inf):
             raise InvalidInputError(f"{what} bound is infinite on the wrong side")
+        finite = np.isfinite(b)
+        if np.any(np.abs(b[finite]) > MAX_MAGNITUDE):
+            raise InvalidInputError(f"{what} bound {float(np.max(np.abs(b[finite]))):.3g} is larger than mccb computes "
+                                    f"with ({MAX_MAGNITUDE:.0e}); use {'-' if fill < 0 else ''}inf for an unbounded axis")
         return b
 
     def check_points(self, points: PointConstraints) -> None:

@@ -33,7 +33,8 @@ from mccb.gmr import GaussianMixtureRegression, fit_regressions
 from mccb.objective import CoordinateCost
 from mccb.solvers import BoundedSolver, EqualitySolver
 from mccb.threads import single_threaded
-from mccb.validation import check_positive_float, check_positive_int, check_via_nodes
+from mccb.validation import (MAX_NODES, as_real_array, check_magnitude, check_positive_float, check_positive_int,
+                             check_via_nodes, is_integer)
 
 if TYPE_CHECKING:
     from mccb.parallel import Executor
@@ -105,24 +106,23 @@ def encode(
 
 
 def check_demonstrations(D, who: str = "MCCB") -> np.ndarray:
-    """Validate time-aligned demonstrations for :meth:`MCCB.fit`; returns a float copy (N, T, n)."""
-    if isinstance(D, np.ndarray):
-        arr = D
-    else:
+    """Validate time-aligned demonstrations for :meth:`MCCB.fit`; returns a float copy (N, T, n).
+
+    Refused, with the reason: shapes that differ, ragged lists, complex numbers (their imaginary
+    part would be dropped), NaN or inf, values beyond :data:`mccb.validation.MAX_MAGNITUDE`
+    (whose squares overflow), more than :data:`mccb.validation.MAX_NODES` nodes.
+    """
+    if not isinstance(D, np.ndarray):
         try:
             shapes = {np.shape(X) for X in D}
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             raise InvalidInputError("demonstrations must be an (N, T, n) array or a list of (T, n) arrays") from exc
         if len(shapes) > 1:
             raise InvalidInputError(
                 f"demonstrations have different shapes {sorted(shapes)}; resample and align them "
                 "first with mccb.preprocess(demos, n_nodes=...)"
             )
-        arr = np.asarray(D)
-    try:
-        arr = np.array(arr, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError("demonstrations must be numeric") from exc
+    arr = as_real_array(D, "demonstrations")
     if arr.ndim != 3:
         raise InvalidInputError(
             f"demonstrations must be an (N, T, n) array, got shape {arr.shape}; "
@@ -130,10 +130,29 @@ def check_demonstrations(D, who: str = "MCCB") -> np.ndarray:
         )
     if arr.shape[0] < 2:
         raise InvalidInputError(f"{who} needs at least two demonstrations, got {arr.shape[0]}")
+    if arr.shape[1] > MAX_NODES:
+        raise InvalidInputError(f"demonstrations of {arr.shape[1]} nodes are more than the {MAX_NODES} mccb handles; "
+                                "resample them with mccb.preprocess(demos, n_nodes=...)")
     if not np.all(np.isfinite(arr)):
         j, t, d = np.argwhere(~np.isfinite(arr))[0]
         raise InvalidInputError(f"demonstration {j} has a NaN or inf at node {t}, axis {d}")
-    return arr
+    return check_magnitude(arr, "the demonstrations")
+
+
+#: The parameters a saved model records (:meth:`MCCB.to_arrays`); changed after fit, they no longer
+#: describe the fitted attributes.
+_SAVED_PARAMS = ("weights", "reg_covar", "alpha_resolution", "random_state", "coordinates")
+
+
+def _same_param(a, b) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float)))
+    except (TypeError, ValueError):
+        return False
 
 
 class MCCB(BaseEstimator):
@@ -220,6 +239,11 @@ class MCCB(BaseEstimator):
         return tuple(DEFAULT_COORDINATES if self.coordinates is None else self.coordinates)
 
     def _check_params(self, n_coords: int) -> None:
+        seed = self.random_state
+        if seed is not None and (not is_integer(seed) or not 0 <= int(seed) < 2**32):
+            raise InvalidInputError(
+                f"random_state must be an integer in [0, 2**32) or None, got {seed!r}: the model is fitted on "
+                "subsets (possibly in parallel) that must each draw the same numbers, and it is saved with its seed")
         candidates_of(self._n_components(), 10**9)
         check_positive_int(self.alpha_resolution, "alpha_resolution")
         check_positive_float(self.reg_covar, "reg_covar")
@@ -249,7 +273,23 @@ class MCCB(BaseEstimator):
         thread count.
         """
         with single_threaded():
-            return self._fit(D, via_nodes, executor)
+            self._fit(D, via_nodes, executor)
+        self._check_fitted_finite()
+        self._fit_params = self._params_snapshot()
+        return self
+
+    def _params_snapshot(self) -> dict:
+        return {k: getattr(self, k) for k in _SAVED_PARAMS}
+
+    def _check_fitted_finite(self) -> None:
+        """Refuse a fit whose weights or encodings overflowed (degenerate demonstrations)."""
+        parts = {"weights_": self.weights_, "alpha_": self.alpha_, "beta_": self.beta_,
+                 **{f"the {c.name} encoding": c.covariance for c in self.encoding_.costs},
+                 **{f"the {c.name} mean": c.mean for c in self.encoding_.costs}}
+        bad = [name for name, value in parts.items() if not np.all(np.isfinite(value))]
+        if bad:
+            raise InvalidInputError(f"fitting these demonstrations gave NaN or inf in {', '.join(bad)}: they are "
+                                    "numerically degenerate (e.g. of a scale whose squares overflow, or all alike)")
 
     def _fit(self, D, via_nodes: Sequence[int] | None, executor: "Executor | None" = None) -> "MCCB":
         coords = self._coordinates()
@@ -372,6 +412,7 @@ class MCCB(BaseEstimator):
         other.via_nodes_, other.beta_ = self.via_nodes_, self.beta_
         other._init_solvers()
         other.members_ = []
+        other._fit_params = other._params_snapshot()
         preset = _preset_weights(weights, self._coordinates(), self.beta_)
         if preset is not None:
             other.alpha_search_, other.weights_, other.balance_ = None, preset, None
@@ -445,9 +486,9 @@ class MCCB(BaseEstimator):
             # with bounds: the members' worst certified gap (None if one answered by the reference solver)
             reports = [m.last_solve_report for m in self.members_] if bounds is not None else [None]
             self.last_solve_report = None if None in reports else max(reports, key=lambda r: r.relative_gap)
-            return X
+            return self._finite(X, points.values)
         if bounds is None:
-            return self._equality.solve(self.weights_, points.nodes, points.values)
+            return self._finite(self._equality.solve(self.weights_, points.nodes, points.values), points.values)
         key = np.asarray(self.weights_, dtype=float).tobytes()
         if key not in self._convex:
             self._convex[key] = BoundedSolver(self.encoding_.costs, self.weights_)
@@ -460,9 +501,18 @@ class MCCB(BaseEstimator):
                 # cvxpy/Clarabel solver, whose answer is taken only with status "optimal".
                 X = self._reference_solve(points, bounds, exc)
                 self.last_solve_report = None
-                return X
+                return self._finite(X, points.values)
         self.last_solve_report = solver.last_report
-        return X
+        return self._finite(X, points.values)
+
+    def _finite(self, X: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """``X`` if it is finite; else the error, naming what overflowed."""
+        if np.all(np.isfinite(X)):
+            return X
+        raise SolverError(
+            f"the reproduction holds NaN or inf (targets up to {float(np.max(np.abs(targets))):.3g} in magnitude, "
+            f"weights up to {float(np.max(self.weights_)):.3g}): this model's weights or covariances are numerically "
+            "degenerate for these targets")
 
     def _reference_solve(self, points, bounds, cause: Exception) -> np.ndarray:
         from mccb.solvers import ConvexSolver
@@ -498,14 +548,15 @@ class MCCB(BaseEstimator):
         if len(values) == 0:
             return np.zeros((0, self.n_nodes_, self.n_dims_))
         if self.members_:
-            return mean_reproduction(self.members_, nodes, values, lambda m: m.reproduce_batch(starts, goals, via))
+            X = mean_reproduction(self.members_, nodes, values, lambda m: m.reproduce_batch(starts, goals, via))
+            return self._finite(X, values)
         with single_threaded():
-            return self._equality.solve(self.weights_, nodes, values)
+            return self._finite(self._equality.solve(self.weights_, nodes, values), values)
 
     def cost(self, X) -> np.ndarray:
         """The per-coordinate costs (J_C, J_G, J_L) of a (T, n) trajectory."""
         self._check_fitted()
-        X = np.asarray(X, dtype=float)
+        X = as_real_array(X, "the trajectory")
         if X.shape != (self.n_nodes_, self.n_dims_):
             raise InvalidInputError(f"trajectory must have shape ({self.n_nodes_}, {self.n_dims_}), got {X.shape}")
         return np.array([c.value(X) for c in self.encoding_.costs])
@@ -521,9 +572,24 @@ class MCCB(BaseEstimator):
         from mccb.persistence import join_members, model_to_arrays
 
         self._check_fitted()
+        self._check_params_unchanged()
         params = dict(self.get_params(deep=False), n_components=self.n_components_)  # the size fitted
         return join_members(model_to_arrays(params, self._fitted_state()),
                             [member.to_arrays() for member in self.members_])
+
+    def _check_params_unchanged(self) -> None:
+        """A parameter changed by ``set_params`` after fit no longer describes the fitted attributes:
+        saving it would write a file whose parameters and weights disagree."""
+        fitted = getattr(self, "_fit_params", None)
+        if fitted is None:
+            return
+        for key, old in fitted.items():
+            new = getattr(self, key)
+            if not _same_param(old, new):
+                raise InvalidInputError(
+                    f"{key} was changed after fit ({old!r} -> {new!r}), but the fitted model is still the one of "
+                    f"{key}={old!r}: fit again to use {new!r} (or with_weights() for other weights), or set it back "
+                    "before saving")
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], source: str = "arrays") -> "MCCB":
@@ -538,7 +604,7 @@ class MCCB(BaseEstimator):
 
         params, state = arrays_to_model(arrays, source)
         model = cls(**params)
-        model._set_fitted_state(state)
+        model._set_fitted_state(state, source)
         model.members_ = [cls.from_arrays(member, f"{source}, ensemble member {j}")
                           for j, member in enumerate(split_members(arrays, source))]
         return model
@@ -547,7 +613,7 @@ class MCCB(BaseEstimator):
         return {"costs": self.encoding_.costs, "gmms": self.encoding_.gmms, "weights_": self.weights_, "alpha_": self.alpha_, "beta_": self.beta_,
                 "via_nodes_": self.via_nodes_, "n_nodes_": self.n_nodes_, "n_dims_": self.n_dims_}
 
-    def _set_fitted_state(self, state: dict) -> None:
+    def _set_fitted_state(self, state: dict, source: str = "arrays") -> None:
         self.encoding_ = Encoding(costs=tuple(state["costs"]), gmms=tuple(state["gmms"]))
         self.n_nodes_, self.n_dims_ = state["n_nodes_"], state["n_dims_"]
         self.weights_, self.alpha_, self.beta_ = state["weights_"], state["alpha_"], state["beta_"]
@@ -557,6 +623,26 @@ class MCCB(BaseEstimator):
         self.alpha_search_ = None
         self.members_ = []
         self._init_solvers()
+        self._fit_params = self._params_snapshot()
+        self._check_solvable(source)
+
+    def _check_solvable(self, source: str) -> None:
+        """A loaded model must reproduce its own mean's end points to finite numbers: weights such as
+        1e308 pass every field's check, yet overflow in the solve."""
+        from mccb.exceptions import ModelFileError
+
+        mean = self.encoding_.costs[0].mean
+        ends = np.stack([mean[0], mean[-1]]) if mean.shape == (self.n_nodes_, self.n_dims_) else \
+            np.zeros((2, self.n_dims_))
+        with np.errstate(all="ignore"):
+            try:
+                X = self._equality.solve(self.weights_, np.array([0, self.n_nodes_ - 1]), ends)
+            except (InvalidInputError, SolverError, np.linalg.LinAlgError, ValueError, FloatingPointError):
+                X = np.array([np.nan])
+        if not np.all(np.isfinite(X)):
+            raise ModelFileError(f"{source}: field 'weights_' ({np.asarray(self.weights_).tolist()}) with these "
+                                 "covariances is numerically degenerate: the model's own mean does not reproduce to "
+                                 "finite numbers")
 
     def save(self, path: str | PathLike) -> None:
         """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""

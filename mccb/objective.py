@@ -26,7 +26,10 @@ import scipy.sparse as sp
 
 from mccb.exceptions import InvalidInputError
 
-__all__ = ["CoordinateCost", "block_diagonal"]
+__all__ = ["CoordinateCost", "block_diagonal", "MAX_WHITENED"]
+
+#: Largest entry of a whitened cost (C^-1 and C^-1 mean): its square enters the Hessian.
+MAX_WHITENED = 1e100
 
 
 def block_diagonal(blocks: np.ndarray) -> sp.csr_matrix:
@@ -68,10 +71,19 @@ class CoordinateCost:
             chol = np.linalg.cholesky(self.covariance)
         except np.linalg.LinAlgError as exc:
             raise InvalidInputError(f"cost {self.name!r}: a GMR covariance is not positive definite") from exc
-        whiten = np.linalg.inv(chol)  # (R, n, n), lower triangular
+        with np.errstate(all="ignore"):
+            whiten = np.linalg.inv(chol)  # (R, n, n), lower triangular
+            m = np.einsum("rij,rj->ri", whiten, self.mean).reshape(-1)
+        # whitened values beyond 1e100 have squares (the Hessian) that overflow once weighted and summed
+        bad = ~(np.abs(np.nan_to_num(whiten, nan=np.inf)) <= MAX_WHITENED).all(axis=(1, 2)) \
+            | ~(np.abs(np.nan_to_num(m.reshape(R, n), nan=np.inf)) <= MAX_WHITENED).all(axis=1)
+        if np.any(bad):
+            r = int(np.flatnonzero(bad)[0])
+            raise InvalidInputError(
+                f"cost {self.name!r}: the GMR covariance at row {r} is degenerate (smallest variance "
+                f"{float(np.min(np.linalg.eigvalsh(self.covariance[r]))):.3g}: its inverse overflows)")
         B = block_diagonal(whiten)
         M = (B @ sp.kron(self.operator, sp.identity(n), format="csr")).tocsr()
-        m = np.einsum("rij,rj->ri", whiten, self.mean).reshape(-1)
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "m", m)
         object.__setattr__(self, "H", (M.T @ M).tocsr())

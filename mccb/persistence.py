@@ -45,7 +45,7 @@ mccb.exceptions.ModelFileError: arrays: field 'cartesian/covariance' holds NaN o
 
 from __future__ import annotations
 
-import zipfile
+import re
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -57,7 +57,8 @@ from mccb.coordinates import DEFAULT_COORDINATES, LinearCoordinate
 from mccb.exceptions import InvalidInputError, ModelFileError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
-from mccb.validation import check_via_nodes, is_integer
+from mccb.files import NpzArchive, describe_file
+from mccb.validation import MAX_MAGNITUDE, MAX_NODES, check_via_nodes, is_integer
 
 __all__ = ["model_to_arrays", "arrays_to_model", "join_members", "split_members", "save_arrays", "load_arrays",
            "FixedOperator", "FORMAT_VERSION"]
@@ -65,6 +66,18 @@ __all__ = ["model_to_arrays", "arrays_to_model", "join_members", "split_members"
 FORMAT = "mccb-model"
 FORMAT_VERSION = 1
 _BUILTIN = {c.name: c for c in DEFAULT_COORDINATES}
+
+#: The entries a model file may hold (a member's with ``members/<j>/`` before them); any other is refused unread.
+MODEL_FIELDS = ("format", "format_version", "coordinates", "hyper", "weights_spec", "weights_explicit", "weights_",
+                "alpha_", "beta_", "via_nodes_", "shape", "n_members")
+#: The entries of each coordinate, ``<name>/<field>``.
+COORDINATE_FIELDS = ("mean", "covariance", "gmm_priors", "gmm_means", "gmm_covariances", "gmm_scale",
+                     "operator_data", "operator_indices", "operator_indptr", "operator_shape")
+_KEY = re.compile(r"(?:members/\d{1,6}/)?(?:(?:%s)|.{1,200}/(?:%s))" % ("|".join(MODEL_FIELDS),
+                                                                       "|".join(COORDINATE_FIELDS)))
+#: The most a model file may hold, inflated (a 10,000-node ensemble of 7 models is about 20 MB).
+MAX_MODEL_BYTES = 1024**3
+_MAX_DIMS, _MAX_COORDINATES, _MAX_COMPONENTS, _MAX_MEMBERS = 64, 64, 1000, 1000
 
 
 class FixedOperator:
@@ -183,6 +196,8 @@ def arrays_to_model(arrays: dict[str, np.ndarray], source: str = "arrays") -> tu
     if not all(is_integer(v) for v in shape) or shape[0] < 2 or shape[1] < 1:
         raise r.fail("shape", f"must be two integers T >= 2 and n >= 1, got {shape.tolist()}")
     T, n = int(shape[0]), int(shape[1])
+    if T > MAX_NODES or n > _MAX_DIMS:
+        raise r.fail("shape", f"is {(T, n)}: more than {MAX_NODES} nodes or {_MAX_DIMS} dimensions")
     n_components, reg_covar, alpha_resolution, seed = r.floats("hyper", (4,))
     if not is_integer(n_components) or n_components < 1:
         raise r.fail("hyper", f"has n_components = {n_components}, not a positive integer")
@@ -201,6 +216,9 @@ def arrays_to_model(arrays: dict[str, np.ndarray], source: str = "arrays") -> tu
     w = r.floats("weights_", (C,))
     if np.any(w < 0) or not np.any(w > 0):
         raise r.fail("weights_", f"must be non-negative and not all zero, got {w.tolist()}")
+    if np.max(w) > MAX_MAGNITUDE or np.max(w) / np.min(w[w > 0]) > 1e200:
+        raise r.fail("weights_", f"is degenerate ({w.tolist()}): weights beyond {MAX_MAGNITUDE:.0e}, or their ratios "
+                     "beyond 1e200, overflow in the solve")
     alpha = r.floats("alpha_", (C,))
     beta = r.floats("beta_", (C,))
     if np.any(beta <= 0):
@@ -229,7 +247,12 @@ def arrays_to_model(arrays: dict[str, np.ndarray], source: str = "arrays") -> tu
         R = A.shape[0]
         mean = r.floats(f"{name}/mean", (R, n))
         cov = r.pd(f"{name}/covariance", (R, n, n))
-        costs.append(CoordinateCost(name, A, mean, cov))
+        if np.max(np.abs(mean), initial=0.0) > MAX_MAGNITUDE:
+            raise r.fail(f"{name}/mean", f"holds values beyond {MAX_MAGNITUDE:.0e}, whose squares overflow")
+        try:
+            costs.append(CoordinateCost(name, A, mean, cov))
+        except InvalidInputError as exc:
+            raise r.fail(f"{name}/covariance", f"is degenerate: {exc}") from None
         gmm = None
         if f"{name}/gmm_priors" in arrays:
             gmm = GaussianMixtureRegression(K, float(reg_covar))
@@ -323,19 +346,75 @@ def save_arrays(arrays: dict[str, np.ndarray], path: str | PathLike) -> None:
         np.savez(fh, **arrays)
 
 
+def _entry_limits(arrays_small: dict[str, np.ndarray], prefix: str) -> tuple[int, int, int] | None:
+    """(T, n, K) of the model (or member) at ``prefix``, from its small entries, if they are sane."""
+    shape, hyper = arrays_small.get(prefix + "shape"), arrays_small.get(prefix + "hyper")
+    try:
+        T, n = (int(v) for v in np.asarray(shape, dtype=float).reshape(2))
+        K = int(np.asarray(hyper, dtype=float).reshape(4)[0])
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if not (2 <= T <= MAX_NODES and 1 <= n <= _MAX_DIMS and 1 <= K <= _MAX_COMPONENTS):
+        return None
+    return T, n, K
+
+
+def _most_elements(field: str, T: int, n: int, K: int) -> int:
+    """The most elements entry ``field`` of a model of (T, n, K) may have (rows R of a custom operator
+    up to 4 T, its non-zeros up to R T)."""
+    R = 4 * T + 16
+    return {"mean": R * n, "covariance": R * n * n, "gmm_priors": K, "gmm_means": K * (1 + n),
+            "gmm_covariances": K * (1 + n) ** 2, "gmm_scale": n, "operator_data": R * T, "operator_indices": R * T,
+            "operator_indptr": R + 1, "operator_shape": 2, "via_nodes_": T, "coordinates": _MAX_COORDINATES,
+            "weights_explicit": _MAX_COORDINATES, "weights_": _MAX_COORDINATES, "alpha_": _MAX_COORDINATES,
+            "beta_": _MAX_COORDINATES}.get(field, 4)
+
+
+def _check_entry_sizes(archive: NpzArchive, source: str) -> None:
+    """Every entry's stated shape against what the model's own (T, n, K) allows, before inflating it."""
+    small = archive.read_all([k for k, (shape, dtype) in archive.headers.items()
+                              if int(np.prod(shape)) * dtype.itemsize <= 4096 and k.rsplit("/", 1)[-1] in
+                              ("shape", "hyper", "n_members", "format", "format_version")])
+    for key, (shape, dtype) in archive.headers.items():
+        prefix = re.match(r"(members/\d+/)?", key).group(0)
+        limits = _entry_limits(small, prefix)
+        field = key[len(prefix):].rsplit("/", 1)[-1]
+        size = int(np.prod(shape))
+        most = 4 if limits is None or key[len(prefix):] in ("shape", "hyper", "format", "format_version", "n_members",
+                                                             "weights_spec") else _most_elements(field, *limits)
+        if field == "coordinates" or dtype.kind == "U":
+            most = _MAX_COORDINATES
+        if size > most or (dtype.kind == "U" and dtype.itemsize > 4 * 256):
+            raise ModelFileError(f"{source}: field {key!r} has shape {shape}, more than a model of its size can hold; "
+                                 "the file is corrupt or not an mccb model")
+
+
 def load_arrays(path: str | PathLike) -> dict[str, np.ndarray]:
-    """Read the arrays of a model file (no pickles).
+    """Read the arrays of a model file (no pickles), checking its entries before inflating any.
+
+    Only the entries of the format (:data:`MODEL_FIELDS`, ``<coordinate>/``:data:`COORDINATE_FIELDS`,
+    and the same under ``members/<j>/``) are read; a file with any other entry is refused unread.
+    Every entry's stated shape is checked against the size of the zip entry and against what the
+    model's own node count and dimension allow, so a forged header allocates nothing.
 
     Raises:
-        ModelFileError: the file is missing, a folder, or not a readable npz archive.
+        ModelFileError: the file is missing, a folder, not an npz archive (the message says what it is:
+            a MATLAB file, text, ...), holds unknown entries, or entries larger than the model allows.
     """
     path = Path(path)
     if path.is_dir():
         raise ModelFileError(f"{path} is a folder, not a model file")
     if not path.is_file():
         raise ModelFileError(f"no model file at {path}")
+    with open(path, "rb") as fh:
+        head = fh.read(4)
+    if head != b"PK\x03\x04":
+        raise ModelFileError(f"{path} is not a readable mccb model file (.npz, as MCCB.save writes it): it is "
+                             f"{describe_file(path)}")
     try:
-        with np.load(path, allow_pickle=False) as f:
-            return {k: f[k] for k in f.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise ModelFileError(f"{path} is not a readable mccb model file (.npz): {exc}") from exc
+        with NpzArchive(path, f"{path} (not a readable mccb model file)", _KEY.fullmatch, MAX_MODEL_BYTES,
+                        error=ModelFileError) as archive:
+            _check_entry_sizes(archive, str(path))
+            return archive.read_all()
+    except MemoryError:
+        raise ModelFileError(f"{path}: its arrays do not fit in the memory available") from None
