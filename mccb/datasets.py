@@ -34,6 +34,7 @@ import scipy.io
 from numpy.typing import NDArray
 
 from mccb.exceptions import InvalidInputError
+from mccb.validation import check_duration
 
 __all__ = [
     "RAIL_DIR_ENV",
@@ -130,14 +131,20 @@ def _field(record: np.void, name: str, k: int, path: Path) -> FloatArray:
     if isinstance(value, np.ndarray) and value.dtype == object and value.size == 1:
         value = value.ravel()[0]  # struct_as_record wraps each field in a 1x1 object array
     arr = np.asarray(value)
+    if arr.dtype.kind == "c":
+        raise InvalidInputError(
+            f"{path}: field '{name}' of demonstration {k + 1} holds complex numbers; real numbers only."
+        )
     if arr.dtype.kind not in "biuf" or arr.size == 0:
         raise InvalidInputError(
             f"{path}: field '{name}' of demonstration {k + 1} is not a non-empty real array."
         )
     arr = arr.astype(np.float64)
     if not np.all(np.isfinite(arr)):
+        first = tuple(int(i) + 1 for i in np.argwhere(~np.isfinite(arr))[0])
         raise InvalidInputError(
-            f"{path}: field '{name}' of demonstration {k + 1} contains NaN or infinite values."
+            f"{path}: field '{name}' of demonstration {k + 1} contains NaN or infinite values "
+            f"(first at {first}, counting from 1)."
         )
     return arr
 
@@ -360,6 +367,7 @@ def load_rail(
             raise InvalidInputError(
                 f"{file}: field 'time' of demonstration {k + 1} is not strictly increasing."
             )
+        check_duration(float(t[-1] - t[0]), f"{file}: demonstration {k + 1} (field 'time')")
         times.append(t)
     return positions, times
 

@@ -36,6 +36,11 @@ import numpy as np
 
 from mccb.exceptions import InvalidInputError
 from mccb.metrics import DTW_RADIUS, multiscale_dtw_ranges
+from mccb.validation import as_real_array, check_magnitude, check_memory, check_n_nodes
+
+#: Bytes one node of one demonstration takes while preprocessing (measured: 7 LASA demonstrations at
+#: 100,000 nodes take 330 MB), with headroom.
+BYTES_PER_NODE = 800
 
 __all__ = ["preprocess", "resample", "align_to", "moving_average", "as_demonstrations"]
 
@@ -44,14 +49,11 @@ def as_demonstrations(demos: Sequence[np.ndarray] | np.ndarray, min_samples: int
     """Validate a list of (T_i, n) demonstrations; returns float copies."""
     if isinstance(demos, np.ndarray) and demos.ndim == 3:
         demos = list(demos)
-    if isinstance(demos, np.ndarray) or not hasattr(demos, "__len__"):
+    if isinstance(demos, (np.ndarray, str, bytes)) or not hasattr(demos, "__len__"):
         raise InvalidInputError("demonstrations must be a list of (T_i, n) arrays or an (N, T, n) array")
     out = []
     for j, D in enumerate(demos):
-        try:
-            D = np.array(D, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(f"demonstration {j} is not numeric") from exc
+        D = as_real_array(D, f"demonstration {j}")
         if D.ndim != 2:
             raise InvalidInputError(f"demonstration {j} must be a (T, n) array, got shape {D.shape}")
         if D.shape[0] < min_samples:
@@ -59,7 +61,7 @@ def as_demonstrations(demos: Sequence[np.ndarray] | np.ndarray, min_samples: int
         if not np.all(np.isfinite(D)):
             bad = np.argwhere(~np.isfinite(D))[0]
             raise InvalidInputError(f"demonstration {j} has a NaN or inf at sample {bad[0]}, axis {bad[1]}")
-        out.append(D)
+        out.append(check_magnitude(D, f"demonstration {j}"))
     if len(out) < 1:
         raise InvalidInputError("no demonstrations given")
     dims = {D.shape[1] for D in out}
@@ -141,16 +143,17 @@ def preprocess(
         An (N, n_nodes, n) array. The input arrays are not modified.
 
     Raises:
-        InvalidInputError: NaN/inf, wrong shapes, mixed dimensions, fewer than
-            two samples in a demonstration, n_nodes < 3, a bad reference index
-            or radius.
+        InvalidInputError: NaN/inf, complex values, ragged lists, wrong shapes, mixed
+            dimensions, fewer than two samples in a demonstration, n_nodes < 3 or above
+            :data:`mccb.validation.MAX_NODES`, more memory than is available, a bad
+            reference index or radius.
     """
-    if isinstance(n_nodes, (bool, np.bool_)) or int(n_nodes) != n_nodes or n_nodes < 3:
-        raise InvalidInputError(f"n_nodes must be an integer of at least 3, got {n_nodes!r}")
-    n_nodes = int(n_nodes)
+    n_nodes = check_n_nodes(n_nodes)
     if isinstance(radius, (bool, np.bool_)) or int(radius) != radius or radius < 1:
         raise InvalidInputError(f"radius must be a positive integer, got {radius!r}")
     D = as_demonstrations(demos)
+    check_memory(len(D) * (n_nodes + max(len(X) for X in D)) * BYTES_PER_NODE,
+                 f"preprocessing {len(D)} demonstrations to {n_nodes} nodes")
     if not -len(D) <= reference < len(D):
         raise InvalidInputError(f"reference must index one of the {len(D)} demonstrations, got {reference}")
     R = [resample(X, n_nodes) for X in D]

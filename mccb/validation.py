@@ -150,7 +150,7 @@ def as_real_array(value: Any, what: str, error: type[Exception] = InvalidInputEr
         raise error(f"{what} holds complex numbers; mccb takes real numbers only (the imaginary part would be lost)")
     if kind not in "iuf":
         found = {"b": "booleans", "U": "text", "S": "bytes", "O": "objects that are not numbers"}.get(kind, str(arr.dtype))
-        raise error(f"{what} must be real numbers, got {found}")
+        raise error(f"{what} must be numeric (real numbers), got {found}")
     return arr.astype(float, copy=True)
 
 

@@ -250,15 +250,28 @@ def test_missing_rail_dir_from_environment(tmp_path: Path, capsys: pytest.Captur
 def test_refuses_an_output_folder_with_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
     out.mkdir()
-    (out / "summary.csv").write_text("old\n")
     (out / "notes.txt").write_text("mine\n")
     args = ("lasa", "--shapes", "Line", "--methods", "cartesian", "--out", str(out), "--no-plots", "--quiet")
+    assert run_cli(*args) == 0  # an earlier run, with its manifest
+    earlier = (out / "summary.csv").read_text()
     assert run_cli(*args) == 2
     assert "--force" in _one_line_error(capsys)
-    assert (out / "summary.csv").read_text() == "old\n"
-    assert run_cli(*args, "--force") == 0
+    assert (out / "summary.csv").read_text() == earlier
+    assert run_cli(*args, "--force") == 0  # replaces the earlier run's files, and only those
     assert (out / "summary.csv").read_text().startswith("dataset,method,metric")
     assert (out / "notes.txt").read_text() == "mine\n"  # not ours: left alone
+
+
+def test_a_results_file_mccb_did_not_write_is_never_replaced(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.csv").write_text("my own table\n")  # no manifest lists it (issue 27)
+    args = ("lasa", "--shapes", "Line", "--methods", "cartesian", "--out", str(out), "--no-plots", "--quiet")
+    for extra in ((), ("--force",)):
+        assert run_cli(*args, *extra) == 2
+        err = _one_line_error(capsys)
+        assert "mccb did not write" in err and "summary.csv" in err
+    assert (out / "summary.csv").read_text() == "my own table\n" and os.listdir(out) == ["summary.csv"]
 
 
 @pytest.mark.parametrize(

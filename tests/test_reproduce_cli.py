@@ -123,7 +123,7 @@ BAD_INPUTS = [
     ("missing skill file", GOOD, "missing", "does not exist"),
     ("tampered model", GOOD, _tampered, "not positive definite"),
     ("truncated model", GOOD, _truncated, "not a readable mccb model file"),
-    ("targets not JSON", [*GOOD, "--targets", "{bad}"], "not json", "is not a JSON file"),
+    ("targets not JSON", [*GOOD, "--targets", "{bad}"], "not json", "is not valid JSON"),
     ("targets of another schema", [*GOOD, "--targets", "{bad}"], '{"start": [0, 0, 0]}', "has schema None"),
     ("targets with a bad via", ["--targets", "{bad}"],
      '{"schema": "mccb.targets/1", "start": [0,0,0], "goal": [1,0,0], "via": [{"node": 2.5, "point": [0,0,0]}]}',

@@ -27,7 +27,6 @@ only with ``--force``) and written under a temporary name, renamed when complete
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -36,13 +35,17 @@ import numpy as np
 
 from mccb.commands import options
 from mccb.exceptions import InvalidInputError
+from mccb.files import Fields, numbers_field, read_json
 from mccb.output import atomic_path, check_input_file, check_output_file
+from mccb.validation import MAX_MAGNITUDE, MAX_NODES
 
 __all__ = ["TARGETS_SCHEMA", "point_type", "via_type", "bound_type", "read_targets", "targets_to_json",
            "HELP", "add_arguments", "run"]
 
 #: Schema name of a targets file (read by :func:`read_targets`, written by :func:`targets_to_json`).
 TARGETS_SCHEMA = "mccb.targets/1"
+#: Largest targets file read (a 100,000-node skill's via points fit in a few MiB).
+MAX_TARGETS_BYTES = 16 * 1024 * 1024
 
 HELP = "reproduce a saved skill under a new start, goal and via points, and save the trajectory"
 DESCRIPTION = ("Load SKILL.npz (written by MCCB.save), solve the reproduction for --start, --goal and "
@@ -145,60 +148,48 @@ def read_targets(path: str | Path) -> dict[str, Any]:
     present only if the file has it.
 
     Raises:
-        InvalidInputError: the file is missing, not JSON, of another schema, or a field is malformed
-            (the message names the file and the field).
+        InvalidInputError: the file is missing, not a file, too large or nested too deep, not
+            JSON, of another schema, or a field is malformed: not a list of finite real numbers,
+            beyond :data:`mccb.validation.MAX_MAGNITUDE` (the message names the file and the field).
     """
-    p = check_input_file(path, "--targets")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise InvalidInputError(f"--targets {path} is not a JSON file: {exc}") from None
-    if not isinstance(data, dict):
-        raise InvalidInputError(f"--targets {path} must hold a JSON object, got {type(data).__name__}")
+    where = f"--targets {path}"
+    data = read_json(path, "--targets", max_bytes=MAX_TARGETS_BYTES)
+    fields = Fields(data, where, what=f"a targets object ({TARGETS_SCHEMA})")
     schema = data.get("schema")
     if schema != TARGETS_SCHEMA:
-        raise InvalidInputError(f"--targets {path} has schema {schema!r}; this mccb reads {TARGETS_SCHEMA!r}")
-
-    def fail(key: str, problem: str) -> InvalidInputError:
-        return InvalidInputError(f"--targets {path}: {key!r} {problem}")
-
-    def numbers(key: str, value: Any, bound: float | None = None) -> list[float]:
-        if not isinstance(value, list) or not value or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) or (bound is not None and v is None)
-                for v in value):
-            raise fail(key, f"must be a list of numbers{' (null: unbounded)' if bound is not None else ''}, "
-                       f"got {value!r}")
-        out = [bound if v is None else float(v) for v in value]
-        if not all(math.isfinite(v) for v in out if bound is None or v != bound):
-            raise fail(key, f"must be finite, got {value!r}")
-        return out
-
+        raise InvalidInputError(f"{where} has schema {_shown(schema)}; this mccb reads {TARGETS_SCHEMA!r}")
+    limit = {"minimum": -MAX_MAGNITUDE, "maximum": MAX_MAGNITUDE}
     found: dict[str, Any] = {}
     for key in ("start", "goal"):
-        if key in data:
-            found[key] = numbers(key, data[key])
-    if "via" in data:
-        if not isinstance(data["via"], list):
-            raise fail("via", f"must be a list of {{\"node\": N, \"point\": [x, y, z]}}, got {data['via']!r}")
+        if key in fields:
+            found[key] = fields.numbers(key, **limit)
+    if "via" in fields:
+        items = data["via"]
+        if not isinstance(items, list):
+            raise InvalidInputError(f"{where}: 'via' must be a list of {{\"node\": N, \"point\": [x, y, z]}}, "
+                                    f"got {_shown(items)}")
         pairs = []
-        for i, item in enumerate(data["via"]):
+        for i, item in enumerate(items):
             if not isinstance(item, dict) or set(item) != {"node", "point"}:
-                raise fail(f"via[{i}]", f"must be {{\"node\": N, \"point\": [x, y, z]}}, got {item!r}")
+                raise InvalidInputError(f"{where}: 'via[{i}]' must be {{\"node\": N, \"point\": [x, y, z]}}, "
+                                        f"got {_shown(item)}")
             node = item["node"]
-            if isinstance(node, bool) or not isinstance(node, int) or node < 0:
-                raise fail(f"via[{i}].node", f"must be a node index (an integer, 0 or more), got {node!r}")
-            pairs.append((node, numbers(f"via[{i}].point", item["point"])))
+            if isinstance(node, bool) or not isinstance(node, int) or not 0 <= node <= MAX_NODES:
+                raise InvalidInputError(f"{where}: 'via[{i}].node' must be a node index (an integer, 0 or more), "
+                                        f"got {_shown(node)}")
+            pairs.append((node, numbers_field(item["point"], f"via[{i}].point", where, **limit)))
         found["via"] = pairs
-    if data.get("lower") is not None:
-        found["lower"] = numbers("lower", data["lower"], bound=-math.inf)
-    if data.get("upper") is not None:
-        found["upper"] = numbers("upper", data["upper"], bound=math.inf)
+    for key, unbounded in (("lower", -math.inf), ("upper", math.inf)):
+        if data.get(key) is not None:
+            found[key] = fields.numbers(key, null=unbounded, **limit)
     if data.get("max_step") is not None:
-        step = data["max_step"]
-        if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
-            raise fail("max_step", f"must be a positive number, got {step!r}")
-        found["max_step"] = float(step)
+        found["max_step"] = fields.number("max_step", above=0.0, maximum=MAX_MAGNITUDE)
     return found
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 # --------------------------------------------------------------------------- the command

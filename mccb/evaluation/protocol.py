@@ -254,6 +254,13 @@ def run_skill(task: SkillTask) -> SkillResult:
     if D.shape[2] != DATASET_DIMS[task.dataset]:  # pragma: no cover - the datasets are fixed
         raise InvalidInputError(f"{task.dataset} trajectories are {D.shape[2]}-D, expected {DATASET_DIMS[task.dataset]}")
 
+    least = 2 if task.protocol == "train" else 3  # loo: each model fits N-1, and a fit needs two
+    if N < least:
+        source = "the LASA data" if task.dataset == "lasa" else rail_path(task.dataset, task.rail_dir)
+        raise InvalidInputError(
+            f"{task.dataset}/{task.skill}: {source} holds {N} demonstration{'s' if N != 1 else ''}; the {task.protocol} "
+            f"protocol needs at least {least} ({'every model is fitted on all but one, and a fit needs two' if least == 3 else 'a fit needs two'})")
+
     reproductions = {m: np.empty_like(D) for m in methods}
     weights: list[WeightRecord] = []
     full: MCCB | None = None  # a model fitted on all N demonstrations
