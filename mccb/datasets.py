@@ -26,6 +26,7 @@ from __future__ import annotations
 import difflib
 import importlib.util
 import os
+import pickle
 from pathlib import Path
 from typing import Any, Literal, overload
 
@@ -72,21 +73,63 @@ RAIL_DIR_ENV = "MCCB_RAIL_DIR"
 # ---------------------------------------------------------------------------
 # MATLAB file helpers
 # ---------------------------------------------------------------------------
+#: Largest ``.mat`` file read (the RAIL files are about 150 KB each).
+MAX_MAT_BYTES = 512 * 1024 * 1024
+
+
+def _loadmat_isolated(path: Path) -> tuple[str, Any]:
+    """``scipy.io.loadmat(path)`` in a forked child, its result sent back through a pipe.
+
+    scipy's MATLAB reader can crash the process (a segmentation fault in its compiled reader) on a
+    damaged file, and allocates whatever sizes the file states; in a child, a crash or an
+    exhausted memory is an error message instead of the end of the user's command.
+    Returns ``(status, value)``: ``("ok", variables)``, ``("v73", message)``, ``("error", message)``
+    or ``("crashed", message)``.
+    """
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: read, send, and leave without running the parent's clean-up
+        code = 0
+        try:
+            os.close(read_end)
+            try:
+                result: tuple[str, Any] = ("ok", scipy.io.loadmat(path))
+            except NotImplementedError as exc:  # MATLAB v7.3 files are HDF5
+                result = ("v73", str(exc))
+            except Exception as exc:  # scipy raises ValueError, MatReadError, TypeError, MemoryError, ...
+                result = ("error", f"{type(exc).__name__}: {exc}")
+            with os.fdopen(write_end, "wb") as fh:
+                pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        except BaseException:
+            code = 1
+        finally:
+            os._exit(code)
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as fh:
+        data = fh.read()
+    _, status = os.waitpid(pid, 0)
+    if os.WIFSIGNALED(status) or not data:
+        how = f"signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status) else "no answer"
+        return "crashed", f"scipy's MATLAB reader crashed on it ({how})"
+    return pickle.loads(data)  # our own child's answer
+
+
 def _read_mat(path: Path) -> dict[str, Any]:
     """``scipy.io.loadmat`` with every failure turned into an InvalidInputError."""
     if not path.is_file():
         raise InvalidInputError(f"{path}: no such file.")
-    try:
-        return scipy.io.loadmat(path)
-    except NotImplementedError as exc:  # MATLAB v7.3 files are HDF5
+    if path.stat().st_size > MAX_MAT_BYTES:
+        raise InvalidInputError(f"{path}: {path.stat().st_size} bytes, more than a demonstrations file may have "
+                                f"({MAX_MAT_BYTES}).")
+    status, value = _loadmat_isolated(path)
+    if status == "ok":
+        return value
+    if status == "v73":
         raise InvalidInputError(
             f"{path}: MATLAB v7.3 (HDF5) files are not supported; re-save it in MATLAB "
-            f"with save(..., '-v7') ({exc})."
-        ) from exc
-    except Exception as exc:  # scipy raises ValueError, MatReadError, TypeError, ...
-        raise InvalidInputError(
-            f"{path}: not a readable MATLAB v4/v5/v7 .mat file ({type(exc).__name__}: {exc})."
-        ) from exc
+            f"with save(..., '-v7') ({value})."
+        )
+    raise InvalidInputError(f"{path}: not a readable MATLAB v4/v5/v7 .mat file ({value}).")
 
 
 def _demo_records(mat: dict[str, Any], path: Path) -> list[np.void]:

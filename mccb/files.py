@@ -35,6 +35,7 @@ import numbers
 import os
 import re
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any, Callable, Collection, Mapping, Sequence
 
@@ -55,6 +56,8 @@ MAX_JSON_DEPTH = 32
 MAX_ARRAY_BYTES = 1024 * 1024 * 1024
 _MAX_HEADER = 64 * 1024  # a .npy header's largest size: numpy's own limit is 10 KiB
 _MISSING = object()
+#: What reading a damaged zip archive raises (a bad CRC, a cut deflate stream, an unknown method, ...).
+_ZIP_ERRORS = (zipfile.BadZipFile, zlib.error, OSError, EOFError, NotImplementedError, RuntimeError)
 
 
 # --------------------------------------------------------------------------- what a file is
@@ -327,8 +330,8 @@ def _header(fh, where: str, error: type[Exception]) -> tuple[tuple[int, ...], bo
             return fmt.read_array_header_1_0(fh, max_header_size=_MAX_HEADER)
         if version in ((2, 0), (3, 0)):
             return fmt.read_array_header_2_0(fh, max_header_size=_MAX_HEADER)
-    except (ValueError, OSError, EOFError, SyntaxError) as exc:
-        raise error(f"{where} is not a readable NumPy array ({exc})") from None
+    except Exception as exc:  # numpy parses the header with ast and tokenize: any of their errors
+        raise error(f"{where} is not a readable NumPy array ({type(exc).__name__}: {exc})") from None
     raise error(f"{where} is a NumPy array of format version {version}, which this mccb does not read")
 
 
@@ -402,7 +405,7 @@ class NpzArchive:
         is_allowed = allowed if callable(allowed) else allowed.__contains__
         try:
             self._zip = zipfile.ZipFile(self.path)
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError):
+        except (*_ZIP_ERRORS, ValueError):
             raise error(f"{where} is not an .npz archive: it is {describe_file(self.path)}") from None
         try:
             self.headers = self._read_headers(is_allowed, max_bytes, kinds)
@@ -428,7 +431,7 @@ class NpzArchive:
                 with self._zip.open(info) as fh:
                     shape, _, dtype = _header(fh, f"{self.where}: entry {name!r}", self.error)
                     start = fh.tell()
-            except (zipfile.BadZipFile, OSError, EOFError, NotImplementedError) as exc:
+            except _ZIP_ERRORS as exc:
                 raise self.error(f"{self.where}: entry {name!r} cannot be read ({exc})") from None
             if dtype.hasobject or dtype.kind not in kinds:
                 what = "Python objects (pickles)" if dtype.hasobject else f"dtype {dtype}"
@@ -452,7 +455,7 @@ class NpzArchive:
         try:
             with self._zip.open(name + ".npy") as fh:
                 return np.lib.format.read_array(fh, allow_pickle=False, max_header_size=_MAX_HEADER)
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        except (*_ZIP_ERRORS, ValueError) as exc:
             raise self.error(f"{self.where}: entry {name!r} is corrupt ({exc})") from None
 
     def read_all(self, names: Sequence[str] | None = None) -> dict[str, np.ndarray]:
