@@ -34,8 +34,9 @@ import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
+import mccb
 from mccb import signals
-from mccb.exceptions import Interrupted, MCCBError
+from mccb.exceptions import Interrupted, MCCBError, UsageError
 
 __all__ = ["main", "Parser", "UsageError", "CORE_COMMANDS", "ENTRY_POINT_GROUP", "commands", "echo"]
 
@@ -45,14 +46,6 @@ ENTRY_POINT_GROUP = "mccb.commands"
 CORE_COMMANDS = {("evaluate",): "mccb.commands.evaluate", ("reproduce",): "mccb.commands.reproduce"}
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
-
-
-class UsageError(MCCBError, ValueError):
-    """A bad command line (raised by :class:`Parser` instead of exiting)."""
-
-    def __init__(self, prog: str, message: str):
-        super().__init__(message)
-        self.prog = prog
 
 
 class Parser(argparse.ArgumentParser):
@@ -105,9 +98,7 @@ def commands() -> dict[tuple[str, ...], Command]:
 
 
 def _version() -> str:
-    from mccb import __version__
-
-    return __version__
+    return mccb.__version__
 
 
 def echo(text: str = "", file=None) -> None:

@@ -9,6 +9,13 @@ who do not want to depend on the mccb types.
 
 from __future__ import annotations
 
+import importlib
+
+
+__all__ = ["MCCBError", "InvalidInputError", "NotFittedError", "InfeasibleProblemError", "ModelFileError",
+           "SolverError", "OutputPathError", "OutputLockedError", "NoSpaceError", "Interrupted", "UsageError",
+           "ExecutorUnavailableError", "MissingDependencyError", "require"]
+
 
 class MCCBError(Exception):
     """Base class for every exception raised on purpose by mccb."""
@@ -62,6 +69,18 @@ class Interrupted(KeyboardInterrupt):
         self.name = name or f"signal {signum}"
 
 
+class UsageError(MCCBError, ValueError):
+    """A bad command line (raised by :class:`mccb.cli.Parser` instead of exiting); ``prog`` names the command."""
+
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog = prog
+
+
+class ExecutorUnavailableError(InvalidInputError, ImportError):
+    """The executor asked for cannot run here (Ray not installed, or no cluster at the address)."""
+
+
 class MissingDependencyError(MCCBError, ImportError):
     """An optional dependency is not installed; the message names the extra that brings it."""
 
@@ -72,8 +91,6 @@ def require(module: str, extra: str, purpose: str):
     >>> require("json", "eval", "tests").__name__
     'json'
     """
-    import importlib
-
     try:
         return importlib.import_module(module)
     except ImportError as exc:

@@ -28,10 +28,12 @@ from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.components import FALLBACK_COMPONENTS, ComponentSearch, candidates_of, held_out_error, selection_nodes
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
 from mccb.ensemble import ENSEMBLE, MIN_DEMONSTRATIONS, fit_members, fit_subsets, mean_reproduction
-from mccb.exceptions import InfeasibleProblemError, InvalidInputError, NotFittedError, SolverError
+from mccb.exceptions import InfeasibleProblemError, InvalidInputError, ModelFileError, NotFittedError, SolverError
 from mccb.gmr import GaussianMixtureRegression, fit_regressions
 from mccb.objective import CoordinateCost
-from mccb.solvers import BoundedSolver, EqualitySolver
+from mccb.persistence import (arrays_to_model, join_members, load_arrays, model_to_arrays, save_arrays,
+                              split_members)
+from mccb.solvers import BoundedSolver, ConvexSolver, EqualitySolver
 from mccb.threads import single_threaded
 from mccb.validation import (MAX_NODES, as_real_array, check_magnitude, check_positive_float, check_positive_int,
                              check_via_nodes, is_integer)
@@ -515,8 +517,6 @@ class MCCB(BaseEstimator):
             "degenerate for these targets")
 
     def _reference_solve(self, points, bounds, cause: Exception) -> np.ndarray:
-        from mccb.solvers import ConvexSolver
-
         try:
             return ConvexSolver(self.encoding_.costs, self.weights_).solve(points, bounds)
         except (SolverError, InfeasibleProblemError):
@@ -569,8 +569,6 @@ class MCCB(BaseEstimator):
         data, indices, indptr, shape); :meth:`from_arrays` restores them as
         fixed-size coordinates.
         """
-        from mccb.persistence import join_members, model_to_arrays
-
         self._check_fitted()
         self._check_params_unchanged()
         params = dict(self.get_params(deep=False), n_components=self.n_components_)  # the size fitted
@@ -600,8 +598,6 @@ class MCCB(BaseEstimator):
                 a covariance not positive definite or a via node out of range
                 (the message names the field and ``source``).
         """
-        from mccb.persistence import arrays_to_model, split_members
-
         params, state = arrays_to_model(arrays, source)
         model = cls(**params)
         model._set_fitted_state(state, source)
@@ -629,8 +625,6 @@ class MCCB(BaseEstimator):
     def _check_solvable(self, source: str) -> None:
         """A loaded model must reproduce its own mean's end points to finite numbers: weights such as
         1e308 pass every field's check, yet overflow in the solve."""
-        from mccb.exceptions import ModelFileError
-
         mean = self.encoding_.costs[0].mean
         ends = np.stack([mean[0], mean[-1]]) if mean.shape == (self.n_nodes_, self.n_dims_) else \
             np.zeros((2, self.n_dims_))
@@ -646,15 +640,11 @@ class MCCB(BaseEstimator):
 
     def save(self, path: str | PathLike) -> None:
         """Save the fitted model to one ``.npz`` file (see :mod:`mccb.persistence`)."""
-        from mccb.persistence import save_arrays
-
         save_arrays(self.to_arrays(), path)
 
     @classmethod
     def load(cls, path: str | PathLike) -> "MCCB":
         """Load a model saved by :meth:`save`, validating every field (:meth:`from_arrays`)."""
-        from mccb.persistence import load_arrays
-
         return cls.from_arrays(load_arrays(path), str(path))
 
     def __repr__(self) -> str:

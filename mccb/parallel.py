@@ -33,13 +33,14 @@ outlives the run. A pool never has more processes than the map has tasks.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Iterable, Protocol, Sequence, TypeVar, runtime_checkable
 
-from mccb.exceptions import InvalidInputError
+from mccb.exceptions import ExecutorUnavailableError, InvalidInputError
 from mccb.threads import single_threaded
 from mccb.validation import check_positive_int
 
@@ -52,10 +53,6 @@ R = TypeVar("R")
 #: Executor names accepted by :func:`make_executor` (and the CLI's ``--executor``).
 EXECUTORS = ("local", "ray")
 RAY_HINT = 'pip install "mccb[ray]"'
-
-
-class ExecutorUnavailableError(InvalidInputError, ImportError):
-    """The executor asked for cannot run here (Ray not installed, or no cluster at the address)."""
 
 
 def default_workers() -> int:
@@ -156,8 +153,6 @@ class LocalExecutor(_ContextExecutor):
         OpenGL context)."""
         if self.start_method is None:
             return ProcessPoolExecutor(max_workers=size, initializer=_worker_signals)
-        import multiprocessing
-
         ctx = multiprocessing.get_context(self.start_method)
         if self.start_method == "forkserver" and self.preload:
             ctx.set_forkserver_preload(list(self.preload))

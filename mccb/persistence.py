@@ -54,9 +54,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from mccb.coordinates import DEFAULT_COORDINATES, LinearCoordinate
+from mccb.ensemble import MIN_DEMONSTRATIONS
 from mccb.exceptions import InvalidInputError, ModelFileError
 from mccb.gmr import GaussianMixtureRegression
 from mccb.objective import CoordinateCost
+from mccb.output import atomic_path
 from mccb.files import NpzArchive, describe_file
 from mccb.validation import MAX_MAGNITUDE, MAX_NODES, check_via_nodes, is_integer
 
@@ -293,8 +295,6 @@ def split_members(arrays: dict[str, np.ndarray], source: str = "arrays") -> list
             :data:`mccb.ensemble.MIN_DEMONSTRATIONS`, a member is missing, or its (T, n)
             differs from the model's.
     """
-    from mccb.ensemble import MIN_DEMONSTRATIONS
-
     if "n_members" not in arrays:
         return []
     n = np.asarray(arrays["n_members"])
@@ -340,8 +340,6 @@ def save_arrays(arrays: dict[str, np.ndarray], path: str | PathLike) -> None:
     (:func:`mccb.output.atomic_path`), so a full disk or Ctrl-C never leaves a truncated
     model under its final name.
     """
-    from mccb.output import atomic_path
-
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
 

@@ -24,6 +24,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from mccb import metrics as _m
+from mccb.baselines import constraint_error
 from mccb.exceptions import InvalidInputError
 
 __all__ = ["Metric", "METRICS", "register_metric", "unregister_metric", "metrics_for", "KINDS"]
@@ -99,8 +100,6 @@ def metrics_for(n_dims: int) -> tuple[Metric, ...]:
 
 
 def _constraint_error(X: Any, start: Any, goal: Any, via: Mapping[int, Any] | None) -> float:
-    from mccb.baselines import constraint_error
-
     return constraint_error(X, start, goal, via)
 
 

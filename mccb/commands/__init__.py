@@ -7,3 +7,5 @@ listed in :data:`mccb.cli.CORE_COMMANDS`; other packages add theirs through the
 options every command shares (``--out/--force``, ``--rail-dir``, ``--workers``,
 ``--seed``, comma lists, via nodes).
 """
+
+__all__ = []  # a namespace of command modules: each is loaded by name (mccb.cli)

@@ -14,8 +14,13 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+import mccb
+from mccb.cli import echo
 from mccb.commands import options
 from mccb.exceptions import InvalidInputError, require
+from mccb.output import RunFolder
+
+__all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "check_rail", "RESULT_FILES", "FIGURE_PATTERNS"]
 
 HELP = "reproduce the paper's experiments (Section IV)"
 DESCRIPTION = ("Reproduce the experiments of Sec. IV of Ravichandar et al. (ICRA 2019) on the real data: the five "
@@ -78,9 +83,7 @@ def check_rail(skills: Sequence[str], rail_dir: str | None) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mccb import __version__
-    from mccb.datasets import RAIL_SKILLS
-    from mccb.output import RunFolder
+    from mccb.datasets import RAIL_SKILLS  # deferred: mccb --help stays fast (no numpy, scipy)
 
     t0 = time.perf_counter()
     datasets = _check_dataset(args.dataset)
@@ -112,11 +115,9 @@ def run(args: argparse.Namespace) -> int:
             with out.staging() as staging:
                 write_figures(results, scores, args.protocol, staging)
         wall = time.perf_counter() - t0
-        text = report.summary_markdown(rows, results, args.protocol, wall, workers, __version__)
+        text = report.summary_markdown(rows, results, args.protocol, wall, workers, mccb.__version__)
         out.write_text("summary.md", text)  # the summary last: it vouches for the files beside it
     if not args.quiet:
-        from mccb.cli import echo
-
         echo(report.markdown_tables(rows, "###", report.dataset_counts(results)))
         echo(f"Wall time {wall:.1f} s; results in {out.out}/")
     return 0

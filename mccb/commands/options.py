@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from typing import Callable, Sequence
 
 __all__ = ["positive_int", "nonnegative_int", "positive_float", "comma_list", "via_nodes_type",
@@ -108,7 +109,7 @@ def add_out(parser: argparse.ArgumentParser, *, required: bool = True, default: 
 
 def add_rail_dir(parser: argparse.ArgumentParser) -> None:
     """``--rail-dir``: the folder of the RAIL recordings."""
-    from mccb.datasets import RAIL_DIR_ENV, RAIL_SKILLS
+    from mccb.datasets import RAIL_DIR_ENV, RAIL_SKILLS  # deferred: mccb --help stays fast (no numpy)
 
     parser.add_argument("--rail-dir", metavar="DIR", default=None,
                         help=f"folder holding subject_5_{{{','.join(RAIL_SKILLS)}}}.mat (default: ${RAIL_DIR_ENV}, "
@@ -129,8 +130,6 @@ def cap_workers(workers: int | None, n_tasks: int, default: int = 2) -> int:
     >>> cap_workers(1000, 1)
     1
     """
-    import os
-
     if workers is None:
         workers = min(default, os.cpu_count() or 1)
     return max(1, min(int(workers), int(n_tasks)))

@@ -28,11 +28,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mccb.cli import echo
 from mccb.commands import options
 from mccb.exceptions import InvalidInputError
 from mccb.files import Fields, numbers_field, read_json
@@ -225,8 +227,7 @@ def _check_dimension(found: dict[str, Any], n: int) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mccb.cli import echo
-    from mccb.model import MCCB
+    from mccb.model import MCCB  # deferred: mccb --help stays fast (no scikit-learn)
 
     found = _constraints(args)  # parse everything the user gave before touching files
     skill = check_input_file(args.skill, "skill file")
@@ -251,8 +252,6 @@ def run(args: argparse.Namespace) -> int:
          + (f"; with {', '.join(bounded)}" if bounded else ""))
     given, learned = sorted(n for n, _ in found.get("via", [])), sorted(int(v) for v in model.via_nodes_)
     if learned and given != learned:  # allowed (any node may be constrained), but rarely what was meant
-        import sys
-
         echo(f"mccb reproduce: note: the skill was learned with via nodes {','.join(map(str, learned))}; "
              f"these targets constrain {','.join(map(str, given)) or 'none'}", file=sys.stderr)
     return 0

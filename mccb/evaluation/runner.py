@@ -15,7 +15,7 @@ from typing import Sequence
 
 from mccb.datasets import lasa_names
 from mccb.evaluation.protocol import DATASETS, METHODS, SkillResult, SkillTask, run_skill, skills_of
-from mccb.exceptions import InvalidInputError
+from mccb.exceptions import InvalidInputError, require
 from mccb.parallel import default_workers, run_ordered
 from mccb.validation import check_positive_int
 
@@ -76,8 +76,6 @@ def run_tasks(tasks: Sequence[SkillTask], workers: int | None = None, progress: 
             tasks are cancelled.
     """
     workers = default_workers() if workers is None else check_positive_int(workers, "workers")
-    from mccb.exceptions import require
-
     tqdm = require("tqdm", "eval", "mccb evaluate's progress bar").tqdm
     bar = tqdm(total=len(tasks), desc="mccb evaluate", unit="skill", file=sys.stderr, disable=not progress,
                dynamic_ncols=True)
