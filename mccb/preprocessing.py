@@ -42,7 +42,7 @@ from mccb.validation import as_real_array, check_magnitude, check_memory, check_
 #: 100,000 nodes take 330 MB), with headroom.
 BYTES_PER_NODE = 800
 
-__all__ = ["preprocess", "resample", "align_to", "moving_average", "as_demonstrations"]
+__all__ = ["preprocess", "resample", "moving_average", "as_demonstrations"]
 
 
 def as_demonstrations(demos: Sequence[np.ndarray] | np.ndarray, min_samples: int = 2) -> list[np.ndarray]:
@@ -92,17 +92,6 @@ def _aligned(reference: np.ndarray, Xs: np.ndarray, radius: int) -> np.ndarray:
         np.add.at(acc, np.repeat(rows, lengths[b]), Xs[b][cols])  # summed in path order, as before
         out[b] = acc / lengths[b][:, None].astype(float)
     return out
-
-
-def align_to(reference: np.ndarray, X: np.ndarray, radius: int = DTW_RADIUS) -> np.ndarray:
-    """Warp X onto the time base of ``reference`` by DTW (both (T, n)).
-
-    Node i of the result is the mean of the samples of X matched to node i of
-    the reference on the warping path: the exact DTW path when both have at
-    most :data:`~mccb.metrics.EXACT_DTW_NODES` samples, else the multiscale
-    one with this search ``radius``.
-    """
-    return _aligned(np.asarray(reference, dtype=float), np.asarray(X, dtype=float)[None], radius)[0]
 
 
 def moving_average(X: np.ndarray, window: int = 5) -> np.ndarray:
