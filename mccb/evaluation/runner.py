@@ -10,13 +10,13 @@ one worker and two give bit-identical numbers.
 from __future__ import annotations
 
 import os
-import sys
 from typing import Sequence
 
 from mccb.datasets import lasa_names
 from mccb.evaluation.protocol import DATASETS, METHODS, SkillResult, SkillTask, run_skill, skills_of
-from mccb.exceptions import InvalidInputError, require
+from mccb.exceptions import InvalidInputError
 from mccb.parallel import default_workers, run_ordered
+from mccb.progress import progress as progress_bar
 from mccb.validation import check_positive_int
 
 __all__ = ["default_workers", "build_tasks", "run_tasks"]
@@ -69,16 +69,14 @@ def run_tasks(tasks: Sequence[SkillTask], workers: int | None = None, progress: 
     Args:
         tasks: From :func:`build_tasks`.
         workers: Processes (default :func:`default_workers`); never more than there are tasks.
-        progress: Show a tqdm progress bar on stderr.
+        progress: Show progress on stderr (:func:`mccb.progress.progress`: a bar in a terminal, lines in a log).
 
     Raises:
         InvalidInputError: from any task (the first one to fail); the other
             tasks are cancelled.
     """
     workers = default_workers() if workers is None else check_positive_int(workers, "workers")
-    tqdm = require("tqdm", "eval", "mccb evaluate's progress bar").tqdm
-    bar = tqdm(total=len(tasks), desc="mccb evaluate", unit="skill", file=sys.stderr, disable=not progress,
-               dynamic_ncols=True)
+    bar = progress_bar(len(tasks), "mccb evaluate", "skill", enabled=progress)
 
     def done(i: int, _: SkillResult) -> None:
         bar.set_postfix_str(f"{tasks[i].dataset}/{tasks[i].skill}", refresh=False)

@@ -10,11 +10,11 @@ names, defaults and help come from the registry :data:`sim.skills.SKILLS`.
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any, Callable
 
 from mccb.commands import options
 from mccb.parallel import ExecutorSpec
+from mccb.progress import progress
 from sim.exceptions import SimError, UnknownCameraError
 
 __all__ = ["import_simulator", "skill_names", "skill_type", "add_skill", "progress_bar", "add_robot", "add_limits",
@@ -55,10 +55,8 @@ def add_skill(parser: argparse.ArgumentParser, *flags: str, **kwargs) -> None:
 
 
 def progress_bar(desc: str, unit: str = "scene") -> Callable[[int], Any]:
-    """``bar(total)`` -> a tqdm bar on stderr."""
-    from tqdm import tqdm  # deferred: tqdm loads only for a command that shows progress
-
-    return lambda total: tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
+    """``bar(total)`` -> progress on stderr (:func:`mccb.progress.progress`: a bar in a terminal, lines in a log)."""
+    return lambda total: progress(total, desc, unit)
 
 
 def check_camera(camera: str) -> None:

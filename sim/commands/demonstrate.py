@@ -8,6 +8,7 @@ import sys
 from mccb.cli import echo
 from mccb.commands import options
 from mccb.output import atomic_path, check_output_file
+from mccb.progress import progress
 from sim.commands import add_robot, add_skill, import_simulator
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run"]
@@ -30,13 +31,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     out = check_output_file(args.out, "--out", force=args.force, suffixes=(".mat", ".npz"))
     import_simulator()
-    from tqdm import tqdm  # deferred: as below
-
     from sim.jobs.demonstrator import Demonstrator  # deferred: mccb --help stays fast (no MuJoCo)
 
     demonstrator = Demonstrator(args.skill, n_demos=args.n_demos, seed=args.seed, robot=args.robot)
-    with tqdm(total=args.n_demos, desc=f"demonstrating {args.skill}", unit="demo", file=sys.stderr,
-              leave=False) as bar:
+    with progress(args.n_demos, f"demonstrating {args.skill}", "demo") as bar:
         demos = demonstrator.demonstrate(progress=lambda m: bar.write(m, file=sys.stderr),
                                          on_demo=lambda _j: bar.update(1))
     with atomic_path(out) as tmp:
