@@ -216,9 +216,12 @@ class Simulator:
                                None if film is None else str(film.path))
             if renderer is not None:
                 renderer.finish(rep)  # hold the last frame with the verdict
-        finally:
+        except BaseException:
             if renderer is not None:
-                renderer.close()
+                renderer.abort()
+            raise
+        if renderer is not None:
+            renderer.close()  # the container closed and checked (sim.report.video.check_mp4)
         rep["video_frames"] = None if renderer is None else renderer.frames_written
         return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout,
                            trace=trace_arrays(rollout, layout) if trace else None)

@@ -151,7 +151,7 @@ def test_limits_validate_and_load_from_json(tmp_path):
     f.write_text("[1, 2]")
     with pytest.raises(InvalidLimitsError, match="JSON object"):
         Limits.from_json(f)
-    with pytest.raises(InvalidLimitsError, match="cannot read"):
+    with pytest.raises(InvalidLimitsError, match="does not exist"):
         Limits.from_json(tmp_path / "missing.json")
 
 
@@ -204,7 +204,7 @@ def test_limits_file_on_the_command_line_changes_the_verdict(tmp_path, capsys):
     assert "failed tracking_error:" in out and "(limit 0.1 mm)" in out
     tight.write_text('{"max_force": 1}')
     assert main([*args, "--limits", str(tight)]) == 2
-    assert "unknown limit" in capsys.readouterr().err
+    assert "unknown field" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from mccb.cli import echo
 from mccb.commands import options
 from mccb.methods import METHODS
 from mccb.output import RunFolder
+from mccb.progress import progress
 from sim.commands import add_executor, add_limits, add_robot, executor_of, import_simulator, rollout_of, skill_names
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "FILES", "CELLS"]
@@ -39,8 +39,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm  # deferred: as below
-
     from sim.jobs.benchmark import BenchmarkConfig, markdown_table, validate  # deferred: mccb --help stays fast
     from sim.jobs.benchmark import run as run_benchmark  # benchmark, then the tables and report.html
 
@@ -54,8 +52,7 @@ def run(args: argparse.Namespace) -> int:
     with RunFolder(args.out, args.force, planned=FILES, patterns=(CELLS,), command="mccb benchmark sim") as out:
         # The workers write the cells (cells/<skill>/<method>/) into the staging folder; it is
         # moved into --out and recorded in the manifest only when everything is written.
-        with out.staging() as staging, tqdm(total=len(args.skills) * len(args.methods), desc="benchmark",
-                                              unit="method", file=sys.stderr, leave=False) as bar:
+        with out.staging() as staging, progress(len(config.pairs), "benchmark", "cell") as bar:
             rows, wall = run_benchmark(staging, config, on_done=lambda r: bar.update(1))
     echo(markdown_table(rows))
     echo(f"wall time {wall:.1f} s; wrote {out.path('benchmark.csv')} and {out.path('benchmark.md')}")

@@ -7,7 +7,8 @@ a rollout too long to fit in memory, no OpenGL for ``--video``).
 
 ``--report`` and ``--video`` are checked before the rollout starts (folder exists and is
 writable, not a folder, not an input, an existing file only with ``--force``) and written
-under temporary names, renamed when complete: the video first, the report last.
+under temporary names, renamed when complete: the video first (its container checked
+complete), the report last; when either cannot be written (a full disk), neither is kept.
 """
 
 from __future__ import annotations
@@ -21,9 +22,12 @@ import numpy as np
 
 from mccb.cli import echo
 from mccb.commands import options
-from mccb.output import atomic_path, check_input_file, check_output_file, write_text
+from mccb.files import read_npy
+from mccb.progress import progress
+from mccb.output import atomic_path, check_input_file, check_output_file
+from mccb.validation import MAX_NODES
 from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, rollout_of
-from sim.exceptions import SimInputError
+from sim.exceptions import InvalidTrajectoryError, SimInputError
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "load_trajectory", "TickBar"]
 
@@ -55,16 +59,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 class TickBar:
-    """A tqdm bar over a rollout's control ticks on stderr (as ``mccb run``'s), an ``on_tick`` listener."""
+    """Progress over a rollout's control ticks on stderr (:func:`mccb.progress.progress`), an ``on_tick`` listener."""
 
     def __init__(self, skill: str):
         self.desc, self.bar = f"{skill}: rollout", None
 
     def __call__(self, k: int, t: float, rollout) -> None:
         if self.bar is None:
-            from tqdm import tqdm  # deferred: loaded only when a rollout shows progress
-
-            self.bar = tqdm(total=len(rollout.times) - 1, desc=self.desc, unit="tick", file=sys.stderr, leave=False)
+            self.bar = progress(len(rollout.times) - 1, self.desc, "tick")
         if k:
             self.bar.update(1)
 
@@ -74,23 +76,12 @@ class TickBar:
 
 
 def load_trajectory(path: str) -> np.ndarray:
-    """The ``(T, 3)`` array of a ``.npy`` file, with a message that says what is wrong with the file."""
-    p = check_input_file(path, "trajectory file")
-    with open(p, "rb") as fh:
-        head = fh.read(6)
-    if head.startswith(b"PK"):  # a zip: .npz
-        raise SimInputError(f"{path!r} holds several arrays (.npz); give a .npy with one (T, 3) array")
-    if not head.startswith(b"\x93NUMPY"):
-        raise SimInputError(f"{path!r} is not a NumPy .npy file (it does not start with the .npy header); "
-                                "save the trajectory with numpy.save")
-    try:
-        X = np.load(p, allow_pickle=False)
-    except ValueError as exc:
-        if "allow_pickle" in str(exc):
-            raise SimInputError(f"{path!r} holds Python objects, not a numeric (T, 3) array") from None
-        raise SimInputError(f"cannot read {path!r} as a .npy array: {exc}") from None
-    except (OSError, EOFError) as exc:
-        raise SimInputError(f"cannot read {path!r} as a .npy array (truncated or corrupt): {exc}") from None
+    """The ``(T, 3)`` array of a ``.npy`` file: its header checked against the file before it is read
+    (:func:`mccb.files.read_npy`), real numbers only; the message says what is wrong with the file."""
+    X = read_npy(path, "trajectory file", finite=False, error=InvalidTrajectoryError)  # shape: validate_trajectory
+    if len(X) > MAX_NODES:
+        raise InvalidTrajectoryError(f"trajectory file {path} holds {len(X)} nodes, more than the {MAX_NODES} mccb "
+                                     "tracks")
     return X
 
 
@@ -126,16 +117,18 @@ def run(args: argparse.Namespace) -> int:
         check_budget(default_duration(np.asarray(X, float)), what="the trajectory's length at 0.12 m/s")
 
     with contextlib.ExitStack() as stack:
+        # both written under temporary names and renamed when complete: the video first (checked
+        # complete, sim.report.video.check_mp4), the report last; if either fails, neither is kept
+        report_tmp = stack.enter_context(atomic_path(report)) if report is not None else None
         video_tmp = stack.enter_context(atomic_path(video)) if video is not None else None
-        progress = stack.enter_context(contextlib.closing(TickBar(args.skill)))
-        result = api.track(X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration, settings=settings,
-                           video=video_tmp, on_tick=progress)
+        with contextlib.closing(TickBar(args.skill)) as progress:
+            result = api.track(X, skill=args.skill, via_nodes=args.via_nodes, duration=args.duration,
+                               settings=settings, video=video_tmp, on_tick=progress)
         rep = result.report
         if video is not None:
             rep["video"] = str(args.video)
-    # the video is in place; the report comes last
-    if report is not None:
-        write_text(report, json.dumps(rep, indent=2) + "\n")
+        if report_tmp is not None:
+            report_tmp.write_text(json.dumps(rep, indent=2) + "\n")
     _print_summary(rep, args)
     return 0 if rep["success"] else 1
 

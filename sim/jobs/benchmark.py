@@ -28,12 +28,13 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from mccb.datasets import rail_path
+from mccb.datasets import load_rail, rail_path
 from mccb.methods import METHODS, fit_methods
 from mccb.output import atomic_path
 from mccb.parallel import Executor, ExecutorSpec
 from mccb.tables import markdown_table as _markdown_table, write_csv
 from sim.api import RolloutSettings, Video
+from sim.jobs.budget import check_budget
 from sim.jobs.config import BenchmarkConfig
 from sim.jobs.demonstrations import load_demonstrations
 from sim.jobs.planning import PlannedScene, plan_scenes, planned_tasks
@@ -41,6 +42,7 @@ from sim.jobs.worker import make_sim_executor, run_scenes
 from sim.report.files import CELLS_DIR, save_demonstrations, save_scene, scene_files, scene_record
 from sim.report.html import write_benchmark_report
 from sim.robot.adapters import resolve_robot
+from sim.skills import layout_class
 from sim.verdict.checks import most_failed
 
 __all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "BenchmarkConfig", "write_tables", "markdown_table",
@@ -96,12 +98,19 @@ def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> Bench
 def validate(config: BenchmarkConfig) -> None:
     """Raise :class:`~sim.exceptions.SimInputError` for a bad benchmark request, before anything runs.
 
-    The config checked its own fields; here the executor (Ray importable), the robot (its files
-    found) and the RAIL folder (present, for ``source="rail"``) are checked too.
+    The config checked its own fields; here the executor (Ray importable), the RAIL folder
+    (present, for ``source="rail"``) and the memory the benchmark's scenes need
+    (:func:`sim.jobs.budget.check_budget`: every cell's scene reports are kept until the tables
+    are written) are checked too.
     """
     config.executor.check()
+    durations = []
     for s in config.skills:  # fail fast on a missing RAIL folder, before any process starts
-        _demos_path(s, config.source, config.rail_dir)
+        path = _demos_path(s, config.source, config.rail_dir)
+        durations.append(layout_class(s).demo_duration if path is None else
+                         max(float(t[-1] - t[0]) for t in load_rail(path, return_time=True)[1]))
+    check_budget(max(durations), config.scenes(), what=f"--scenes {config.n_scenes} for {len(config.skills)} "
+                 f"skill(s) x {len(config.methods)} method(s)")
 
 
 def benchmark(config: BenchmarkConfig | None = None, *, executor: Executor | None = None,

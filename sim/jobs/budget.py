@@ -15,8 +15,7 @@ series. A run of K scenes keeps, besides one rollout at a time, each scene's rep
 
 from __future__ import annotations
 
-import os
-
+from mccb.validation import available_memory
 from sim.control.tracker import TrackerConfig
 from sim.exceptions import SimInputError
 
@@ -29,18 +28,6 @@ BYTES_PER_CONTROL_STEP = 8 * 48
 BYTES_PER_SCENE_REPORT = 256 * 1024
 #: Fraction of the available memory a job may plan to use.
 MEMORY_FRACTION = 0.5
-
-
-def available_memory() -> int:
-    """Bytes of memory available to a new allocation (``MemAvailable``), else the physical memory."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
 def rollout_bytes(duration: float) -> tuple[float, float]:

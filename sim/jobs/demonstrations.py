@@ -11,7 +11,8 @@ scenes are drawn. Sources:
 * a RAIL-format ``.mat`` file (the paper's recordings among them: picking in
   the Panda base frame, pressing and pushing in the object's frame, which
   the skill's task frame maps into the arm's workspace);
-* a ``.npz`` written by :meth:`Demonstrations.save_npz`.
+* a ``.npz`` written by :meth:`Demonstrations.save_npz` (``positions`` (N, T, 3), ``times``
+  (N, T)), or one array per demonstration for any lengths (:data:`NPZ_ENTRIES`).
 
 Via nodes (of :data:`N_NODES`): the file's own ``via_nodes`` entry if it has
 one, else what the skill class finds in the demonstrations' mean path
@@ -23,6 +24,7 @@ them says so.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -31,7 +33,9 @@ import numpy as np
 from scipy.io import loadmat
 
 from mccb.datasets import load_rail
+from mccb.files import NpzArchive
 from mccb.preprocessing import preprocess
+from mccb.validation import check_duration
 from sim.exceptions import InvalidLayoutError, SimInputError
 from sim.skills import N_NODES, SkillLayout, layout_class
 
@@ -79,16 +83,7 @@ def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | N
     if not path.is_file():
         raise SimInputError(f"demonstrations file not found: {path}")
     if path.suffix.lower() == ".npz":
-        try:
-            with np.load(path, allow_pickle=False) as f:
-                pos, times = f["positions"], f["times"]
-                via_raw = f["via_nodes"] if "via_nodes" in f.files else None
-        except (OSError, ValueError, KeyError) as exc:
-            raise SimInputError(f"{path} is not a demonstrations .npz (positions, times): {exc}") from exc
-        if pos.ndim != 3 or times.shape != pos.shape[:2]:
-            raise SimInputError(f"{path}: positions must be (N, T, 3) and times (N, T); got {pos.shape}, "
-                                    f"{times.shape}")
-        return list(pos), list(times), None if via_raw is None else _whole_nodes(via_raw, path)
+        return _read_npz(path)
     positions, times = load_rail(path, return_time=True)
     via = None
     try:
@@ -98,6 +93,52 @@ def _read(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | N
     if "via_nodes" in m:
         via = _whole_nodes(m["via_nodes"], path)
     return positions, times, via
+
+
+#: The entries a demonstrations ``.npz`` may hold: ``positions`` (N, T, 3) and ``times`` (N, T) for
+#: demonstrations of one length, or ``positions_<j>`` (T_j, 3) and ``times_<j>`` (T_j,) per demonstration
+#: (j = 0 .. N-1) for any lengths; ``via_nodes`` and ``skill`` optional.
+NPZ_ENTRIES = re.compile(r"(positions|times)(_\d{1,4})?|via_nodes|skill")
+
+
+def _read_npz(path: Path) -> tuple[list[np.ndarray], list[np.ndarray], list[int] | None]:
+    """Positions, times and via nodes of a demonstrations ``.npz`` (see :data:`NPZ_ENTRIES`), checked."""
+    where = f"demonstrations file {path}"
+    with NpzArchive(path, where, lambda name: NPZ_ENTRIES.fullmatch(name) is not None, error=SimInputError) as z:
+        names = set(z.headers)
+        if {"positions", "times"} <= names:
+            pos, times = z.read("positions"), z.read("times")
+            if pos.ndim != 3 or pos.shape[2:] != (3,) or times.shape != pos.shape[:2]:
+                raise SimInputError(f"{where}: positions must be 3-D tool positions (N, T, 3), and times (N, T); got {pos.shape}, "
+                                    f"{times.shape} (demonstrations of different lengths: save positions_0, "
+                                    "positions_1, ... and times_0, times_1, ..., one array each)")
+            positions, stamps = list(pos), list(times)
+        else:
+            count = sum(1 for n in names if n.startswith("positions_"))
+            expected = {f"{k}_{j}" for j in range(count) for k in ("positions", "times")}
+            have = {n for n in names if n.startswith(("positions_", "times_"))}
+            if not count or have != expected:
+                raise SimInputError(f"{where} must hold positions (N, T, 3) and times (N, T), or positions_0 .. "
+                                    f"positions_<N-1> with times_0 .. times_<N-1>; it holds {', '.join(sorted(names))}")
+            positions = [z.read(f"positions_{j}") for j in range(count)]
+            stamps = [z.read(f"times_{j}") for j in range(count)]
+        via_raw = z.read("via_nodes") if "via_nodes" in names else None
+    for j, (p, t) in enumerate(zip(positions, stamps)):
+        demo = f"{where}: demonstration {j + 1}"
+        if p.ndim != 2 or p.shape[1:] != (3,) or t.shape != p.shape[:1]:
+            raise SimInputError(f"{demo} must be 3-D tool positions (T, 3) with times (T,); got {p.shape} and {t.shape}")
+        for name, a in (("positions", p), ("times", t)):
+            if a.dtype.kind not in "iuf":
+                raise SimInputError(f"{demo}: {name} must be numbers, got {a.dtype}")
+            bad = np.argwhere(~np.isfinite(a))
+            if len(bad):
+                raise SimInputError(f"{demo}: {name} holds NaN or inf (first at sample {int(bad[0][0]) + 1}, "
+                                    "counting from 1)")
+        if len(t) < 2 or np.any(np.diff(t) <= 0):
+            raise SimInputError(f"{demo}: its times must increase from sample to sample")
+        check_duration(float(t[-1] - t[0]), demo, error=SimInputError)
+    return ([np.asarray(p, float) for p in positions], [np.asarray(t, float) for t in stamps],
+            None if via_raw is None else _whole_nodes(via_raw, path))
 
 
 def _whole_nodes(values, path: Path) -> list[int]:

@@ -31,7 +31,10 @@ Example::
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -43,13 +46,14 @@ import numpy as np
 from mujoco.rendering.classic import gl_context
 from PIL import Image, ImageDraw, ImageFont
 
-from sim.exceptions import RenderingUnavailableError, SimInputError
+from mccb.output import no_space
+from sim.exceptions import RenderingUnavailableError, SimError, SimInputError
 from sim.gl import USER_GL
 from sim.robot.assets import robot_label as _model_label
 from sim.scene.scene import Scene
 from sim.verdict.checks import verdict_line
 
-__all__ = ["VideoRenderer", "Annotator", "make_renderer", "robot_label", "VERDICT_HOLD_S", "PLANNED_RGBA",
+__all__ = ["VideoRenderer", "Annotator", "make_renderer", "robot_label", "check_mp4", "VERDICT_HOLD_S", "PLANNED_RGBA",
            "ACHIEVED_RGBA", "VIA_MISS_RGBA", "VIA_HIT_RGBA", "VIA_MIN_RADIUS"]
 
 PLANNED_RGBA = np.array([1.0, 0.85, 0.1, 1.0], dtype=np.float32)
@@ -438,9 +442,17 @@ class VideoRenderer:
             self._writer = imageio_ffmpeg.write_frames(
                 str(self.path), (self.width, self.height), fps=self.fps, codec="libx264",
                 pix_fmt_out="yuv420p", quality=7, macro_block_size=2, output_params=["-preset", "veryfast"],
+                ffmpeg_log_level="quiet",  # its failures are ours to report (_encoder_error, check_mp4), in one line
             )
             self._writer.send(None)
-        self._writer.send(np.ascontiguousarray(frame))
+            # imageio-ffmpeg keeps the encoder's process in its generator: its exit status is read from
+            # there at close, when the generator shows it
+            self._ffmpeg = (getattr(self._writer, "gi_frame", None) and self._writer.gi_frame.f_locals.get("p"))
+        try:
+            self._writer.send(np.ascontiguousarray(frame))
+        except OSError as exc:  # ffmpeg stopped reading: it could not write the file
+            self._writer = None
+            raise _encoder_error(self.path, exc) from None
         self.frames_written += 1
 
     def on_tick(self, k: int, t: float, rollout) -> None:
@@ -456,10 +468,31 @@ class VideoRenderer:
             self._next_t += 1.0 / self.fps
 
     def close(self) -> None:
-        """Finish the MP4 file and free the OpenGL context."""
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+        """Finish the MP4 file (its container closed and checked, :func:`check_mp4`) and free the OpenGL context.
+
+        Raises:
+            NoSpaceError: the disk filled up while the video was written.
+            SimError: the encoder failed, or left the container incomplete.
+        """
+        writer, self._writer = self._writer, None
+        try:
+            if writer is not None:
+                writer.close()
+                code = getattr(getattr(self, "_ffmpeg", None), "returncode", 0)
+                if code:
+                    raise _encoder_error(self.path, OSError(f"ffmpeg exited with status {code}"))
+                check_mp4(self.path)
+        finally:
+            if self.renderer is not None:
+                self.renderer.close()
+                self.renderer = None
+
+    def abort(self) -> None:
+        """Stop writing without checking the file (the rollout failed: the video is not kept)."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            with contextlib.suppress(Exception):
+                writer.close()
         if self.renderer is not None:
             self.renderer.close()
             self.renderer = None
@@ -469,3 +502,54 @@ class VideoRenderer:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _encoder_error(path: Path, exc: BaseException) -> Exception:
+    """What went wrong when the encoder could not write ``path``: a full disk, or the encoder's own failure."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        free = None
+    if no_space(exc) or (free is not None and free < DISK_RESERVE):
+        # an OSError, not yet a NoSpaceError: a surrounding mccb.output.atomic_path names the file it renames
+        # the video to, not its temporary name
+        return OSError(errno.ENOSPC, "No space left on device", str(path))
+    return SimError(f"the video encoder (ffmpeg) could not write {path}: {str(exc).splitlines()[0]}")
+
+
+#: A video write that fails with less than this many bytes free is a full disk.
+DISK_RESERVE = 8 * 1024 * 1024
+
+
+def check_mp4(path: str | os.PathLike) -> None:
+    """Raise :class:`~sim.exceptions.SimError` unless ``path`` is a complete MP4 file.
+
+    An MP4 (ISO base media file) is a sequence of boxes, each starting with its 32-bit size
+    (1: a 64-bit size follows; 0: to the end of the file) and a 4-letter type. A complete one
+    has boxes that tile the file exactly, among them ``ftyp`` (first), ``mdat`` (the frames)
+    and ``moov`` (the index a player needs, which the encoder writes last: a video cut short by
+    a full disk or a killed encoder has none, "moov atom not found").
+    """
+    path = Path(path)
+    size = path.stat().st_size if path.is_file() else 0
+    seen, offset = [], 0
+    with open(path, "rb") if size else open(os.devnull, "rb") as fh:
+        while offset < size:
+            fh.seek(offset)
+            head = fh.read(16)
+            if len(head) < 8:
+                break
+            box, kind = int.from_bytes(head[:4], "big"), head[4:8]
+            if box == 1 and len(head) == 16:
+                box = int.from_bytes(head[8:16], "big")
+            elif box == 0:
+                box = size - offset
+            if box < 8 or offset + box > size:
+                break
+            seen.append(kind)
+            offset += box
+    missing = [k.decode() for k in (b"ftyp", b"mdat", b"moov") if k not in seen]
+    if not size or offset != size or missing or seen[0] != b"ftyp":
+        why = "it is empty" if not size else (f"it has no {', '.join(missing)} box" if missing else
+                                              "its boxes do not tile the file")
+        raise SimError(f"the video {path} is incomplete ({why}): the encoder did not finish it")

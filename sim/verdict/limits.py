@@ -48,12 +48,12 @@ Why each default:
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mccb.files import Fields, read_json
 from sim.exceptions import InvalidLimitsError
 
 __all__ = ["Limits", "DEFAULT_LIMITS", "InvalidLimitsError"]
@@ -97,17 +97,19 @@ class Limits:
 
     @classmethod
     def from_json(cls, path: str | Path, base: "Limits | None" = None) -> "Limits":
-        """``base`` (default :data:`DEFAULT_LIMITS`) with the fields of a JSON object file."""
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except OSError as exc:
-            raise InvalidLimitsError(f"cannot read the limits file {str(path)!r}: {exc.strerror}") from None
-        except json.JSONDecodeError as exc:
-            raise InvalidLimitsError(f"limits file {str(path)!r} is not valid JSON: {exc}") from None
-        if not isinstance(data, dict):
-            raise InvalidLimitsError(f"limits file {str(path)!r} must hold a JSON object of limit names to numbers")
-        return (base or DEFAULT_LIMITS).replace(**data)
+        """``base`` (default :data:`DEFAULT_LIMITS`) with the fields of a JSON object file.
+
+        The file is read by :func:`mccb.files.read_json` (its size and nesting bounded, UTF-8 or
+        UTF-16) and checked field by field: each a known limit, a finite number >= 0 (a whole
+        number where the limit counts), the message naming the file and the field.
+        """
+        data = read_json(path, "--limits", error=InvalidLimitsError)
+        fields = Fields(data, f"--limits {path}", "a JSON object of limit names to numbers", error=InvalidLimitsError)
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        fields.unknown(known)
+        values = {name: fields.number(name, minimum=0.0, integer=known[name].type in ("int", int))
+                  for name in data}
+        return (base or DEFAULT_LIMITS).replace(**values)
 
 
 DEFAULT_LIMITS = Limits()
