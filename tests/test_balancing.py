@@ -27,8 +27,8 @@ def _study():
     return module
 
 
-def test_paper_balance_by_name_reproduces_the_recorded_alpha_exactly(picking_demos):
-    model = mccb.MCCB(weights="paper", random_state=0).fit(picking_demos, via_nodes=[31, 64])
+def test_paper_balance_by_name_reproduces_the_recorded_alpha_exactly(rail_picking_demos):
+    model = mccb.MCCB(weights="paper", random_state=0).fit(rail_picking_demos, via_nodes=[31, 64])
     assert model.alpha_.tolist() == PAPER_ALPHA_PICKING
     assert model.balance_ == "paper"
 

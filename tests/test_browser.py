@@ -2,7 +2,8 @@
 
 The page loads with no console error, every file it links exists, its video element has
 metadata (a duration matching the video's frames) and the screenshot is not blank.
-CI installs the browser (.ci/run); a machine without it fails here, it is not skipped.
+CI installs the browser (.ci/run); a machine without it skips these tests, saying what to install
+(and fails them in CI, where ``MCCB_STRICT_TESTS=1`` turns every skip into a failure).
 """
 
 from __future__ import annotations
@@ -21,13 +22,20 @@ from mccb.cli import main
 
 pytestmark = pytest.mark.slow
 
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _needs_a_browser():
+    """Skip before any run is made when there is no browser to open its page in."""
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip("needs a headless browser: apt-get install -y chromium chromium-driver (Debian's; .ci/run "
+                    "installs them)")
+
 
 def _driver(width: int = 1280, height: int = 1100):
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    chromedriver = shutil.which("chromedriver")
-    if chromium is None or chromedriver is None:
-        pytest.fail("the browser test needs Debian's chromium and chromium-driver: "
-                    "apt-get install -y chromium chromium-driver (.ci/run does this)")
+    chromium, chromedriver = CHROMIUM, CHROMEDRIVER
     from selenium import webdriver
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service

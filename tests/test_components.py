@@ -48,10 +48,12 @@ def test_the_chosen_size_has_the_least_held_out_error(picking_demos, auto):
     np.testing.assert_array_equal(auto.with_weights("paper").reproduce(**SCENE), paper.reproduce(**SCENE))
 
 
-def test_the_lift_after_the_first_pick_survives_a_moved_magnet(picking_demos, auto):
+def test_the_lift_after_the_first_pick_survives_a_moved_magnet(rail_picking_demos):
     """The recordings rise 2.0 to 3.2 cm above the first magnet after picking it (the sim's picking
     task asks for 1 cm). At the paper protocol's K = 5 the Laplacian GMR smooths that rise away and
     the reproduction rises under 1 cm; the cross-validated K keeps it."""
+    picking_demos = rail_picking_demos  # the paper's recordings: their rise is what this is about
+    auto = mccb.MCCB().fit(picking_demos, via_nodes=VIA)
     rise = picking_demos[:, 31:, 2].max(axis=1) - picking_demos[:, 31, 2]
     assert rise.min() > 0.02
     z = auto.reproduce(**SCENE)[:, 2]

@@ -78,8 +78,15 @@ def test_bad_configuration_is_rejected():
 
 @pytest.mark.parametrize("skill", ["picking", "pressing", "pushing"])
 def test_the_embedded_demonstrations_are_what_the_demonstrator_records(skill):
-    """The shipped files are not stale: re-recording (seed 0) gives the same paths."""
+    """The shipped files are not stale: re-recording (seed 0) gives the same paths.
+
+    The paths are what the physics achieved, so they carry MuJoCo's own rounding: between releases
+    the contact solver moves them by micrometres (4.7e-6 m on pressing from the version the files were
+    recorded with to mujoco 4.2.0). The tolerance, 0.1 mm, is 20 times that drift and 100 times below
+    the verdict's via tolerance (1 cm): a changed demonstrator (centimetres) still fails it, an upgrade
+    of MuJoCo does not.
+    """
     shipped = mccb.datasets.load_rail(embedded_path(skill))
     again = Demonstrator(skill, n_demos=2, seed=0).demonstrate()
     for a, b in zip(again.positions, shipped[:2]):
-        np.testing.assert_allclose(a, b, atol=1e-6)
+        np.testing.assert_allclose(a, b, atol=1e-4, rtol=0)

@@ -5,6 +5,9 @@ How the README is run (the rules a README edit has to keep):
 * **The folder.** A fresh temporary folder ``work/repo`` plays the repository root, with
   ``work/shared/data/rail`` beside it (a link to the RAIL recordings, as on the
   development machine), and ``MCCB_RAIL_DIR`` set as the brief's environment sets it.
+  Where the recordings are absent (a user's machine), the blocks that read them
+  (:func:`_needs_rail`) are left out, every other block still runs, and the test then
+  skips naming the blocks it could not run.
   Nothing of the repository is copied: a block that needs a repository file must say so
   here. Every block runs with that folder as its working directory, in README order, so a
   block may use what an earlier one wrote (as a reader following the README does).
@@ -112,7 +115,25 @@ def test_the_readme_cites_the_paper_and_says_where_the_data_comes_from():
         assert needle in data, needle
 
 
-def _workspace(tmp_path: Path, rail_dir: Path) -> tuple[Path, dict]:
+#: What a block that reads the paper's RAIL recordings says.
+RAIL_BLOCK = re.compile(r"\.\./shared/data/rail|rail_path\(|load_rail\(|--source rail|"
+                        r"evaluate (all|picking|pressing|pushing)\b")
+
+
+def _needs_rail(body: str) -> bool:
+    return RAIL_BLOCK.search(body) is not None
+
+
+@pytest.fixture
+def rail_or_none() -> Path | None:
+    """The RAIL folder when the recordings are here, else None (see the module doc)."""
+    from conftest import RAIL_SKILLS, _rail_folder
+
+    folder = _rail_folder()
+    return folder if all((folder / f"subject_5_{s}.mat").is_file() for s in RAIL_SKILLS) else None
+
+
+def _workspace(tmp_path: Path, rail_dir: Path | None) -> tuple[Path, dict]:
     repo = tmp_path / "repo"
     bin_ = repo / ".venv" / "bin"
     bin_.mkdir(parents=True)
@@ -122,10 +143,13 @@ def _workspace(tmp_path: Path, rail_dir: Path) -> tuple[Path, dict]:
         script = bin_ / name
         script.write_text(f"#!/bin/sh\nexec {shlex.quote(target)} \"$@\"\n")
         script.chmod(0o755)
-    (tmp_path / "shared" / "data").mkdir(parents=True)
-    (tmp_path / "shared" / "data" / "rail").symlink_to(rail_dir.resolve(), target_is_directory=True)
-    env = {**os.environ, "MCCB_RAIL_DIR": str(rail_dir.resolve()), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
-           "PYTHONUNBUFFERED": "1"}
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONUNBUFFERED": "1"}
+    if rail_dir is not None:
+        (tmp_path / "shared" / "data").mkdir(parents=True)
+        (tmp_path / "shared" / "data" / "rail").symlink_to(rail_dir.resolve(), target_is_directory=True)
+        env["MCCB_RAIL_DIR"] = str(rail_dir.resolve())
+    else:
+        env.pop("MCCB_RAIL_DIR", None)
     return repo, env
 
 
@@ -136,18 +160,22 @@ def _run(cmd: list[str], cwd: Path, env: dict, what: str) -> None:
 
 
 @pytest.mark.slow
-def test_every_block_after_the_quick_start_runs_as_printed(tmp_path, rail_dir):
-    repo, env = _workspace(tmp_path, rail_dir)
+def test_every_block_after_the_quick_start_runs_as_printed(tmp_path, rail_or_none):
+    repo, env = _workspace(tmp_path, rail_or_none)
     # what the Quick start leaves: runs/picking/ of `mccb run picking` (here with one scene)
     _run([".venv/bin/mccb", "run", "picking", "--scenes", "1", "--video", "none"], repo, env,
          "the Quick start's mccb run picking")
     blocks = _runnable()
     assert len(blocks) >= 6
+    left_out = []
     for i, block in enumerate(blocks):
         body = block["body"]
         for old, new in block["rules"]:
             body = body.replace(old, new)
         where = f"README block {i} ({block['lang']}, section {block['section']!r}):\n{body}"
+        if rail_or_none is None and _needs_rail(body):
+            left_out.append(f"{i} ({block['section']})")
+            continue
         if block["lang"] == "python":
             checks = "".join(c for key, c in PYTHON_CHECKS.items() if key in body)
             script = repo / f".readme_block_{i}.py"
@@ -167,6 +195,10 @@ def test_every_block_after_the_quick_start_runs_as_printed(tmp_path, rail_dir):
     for v in targets["via"]:
         assert np.allclose(X[v["node"]], v["point"], atol=1e-9, rtol=0)
     assert (repo / "traj.mp4").stat().st_size > 10_000
+    if left_out:
+        from conftest import RAIL_HINT
+
+        pytest.skip(f"every other block ran; blocks {', '.join(left_out)} read the RAIL recordings: {RAIL_HINT}")
 
 
 def _splicer():

@@ -87,17 +87,17 @@ def toy_registered():
     scoring.unregister_metric("path_length")
 
 
-def test_a_new_baseline_and_metric_run_through_mccb_evaluate(toy_registered, tmp_path: Path, rail_dir: Path):
+def test_a_new_baseline_and_metric_run_through_mccb_evaluate(toy_registered, tmp_path: Path):
     from mccb.cli import main
 
     out = tmp_path / "results"
-    rc = main(["evaluate", "pressing", "--methods", "cartesian,straight", "--out", str(out), "--workers", "1",
-               "--rail-dir", str(rail_dir), "--no-plots", "--quiet"])
+    rc = main(["evaluate", "lasa", "--shapes", "Sshape", "--methods", "cartesian,straight", "--out", str(out),
+               "--workers", "1", "--no-plots", "--quiet"])
     assert rc == 0
     with open(out / "per_demo.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert {r["method"] for r in rows} == {"cartesian", "straight"}
-    assert {r["metric"] for r in rows} == {"sse", "dtwd", "fd", "constraint_error", "path_length"}
+    assert {r["metric"] for r in rows} == {"sse", "dtwd", "fd", "sea", "constraint_error", "path_length"}
     straight = [float(r["value"]) for r in rows if r["method"] == "straight" and r["metric"] == "constraint_error"]
     assert max(straight) < 1e-12  # it declares start and goal, and meets them
     with open(out / "summary.csv", newline="") as fh:
