@@ -136,3 +136,14 @@ def test_a_benchmark_the_memory_cannot_hold_is_refused_before_it_starts(tmp_path
     err = _err(capsys)
     assert "--scenes 100000" in err and "GB" in err and "half the available memory" in err
     assert not out.exists()
+
+
+def test_too_few_demonstrations_are_refused_with_the_number_needed(tmp_path, capsys):
+    shipped = load_demonstrations("pushing")
+    pos = np.stack(shipped.raw[:2])
+    path = tmp_path / "two.npz"
+    np.savez(path, positions=pos, times=np.tile(np.linspace(0.0, 5.0, pos.shape[1]), (2, 1)))
+    assert main(["run", "pushing", "--demos", str(path), "--out", str(tmp_path / "run")]) == 2
+    err = _err(capsys)
+    assert "2 demonstration(s)" in err and "at least 3" in err and "ensemble 5" in err
+    assert not (tmp_path / "run").exists()

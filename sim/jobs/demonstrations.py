@@ -33,13 +33,23 @@ import numpy as np
 from scipy.io import loadmat
 
 from mccb.datasets import load_rail
+from mccb.ensemble import MIN_DEMONSTRATIONS as ENSEMBLE_MINIMUM
 from mccb.files import NpzArchive
 from mccb.preprocessing import preprocess
 from mccb.validation import check_duration
 from sim.exceptions import InvalidLayoutError, SimInputError
 from sim.skills import N_NODES, SkillLayout, layout_class
 
-__all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES", "infer_via_nodes"]
+__all__ = ["DemonstrationSet", "load_demonstrations", "embedded_path", "N_NODES", "infer_via_nodes",
+           "MIN_DEMONSTRATIONS", "ENSEMBLE_DEMONSTRATIONS"]
+
+#: Fewest demonstrations a skill is learned from. Measured on the embedded skills (4 new scenes each,
+#: the default method): 2 demonstrations passed 25-75 % of the scenes (plans into the props at up to
+#: 366 N), 3 passed 50-75 %, 4 passed 75-100 %, 6 pass every scene.
+MIN_DEMONSTRATIONS = 3
+#: Fewest demonstrations for the default method's leave-one-out ensemble (:mod:`mccb.ensemble`); with
+#: fewer, it is the paper's single model, and ``mccb run`` says so.
+ENSEMBLE_DEMONSTRATIONS = ENSEMBLE_MINIMUM
 
 
 @dataclass
@@ -175,8 +185,10 @@ def load_demonstrations(skill: str, path: str | Path | None = None) -> Demonstra
     if dims != {3}:
         raise SimInputError(f"{file}: {skill} demonstrations must be 3-D tool positions, got dimension "
                                 f"{sorted(dims)}")
-    if len(positions) < 2:
-        raise SimInputError(f"{file}: at least two demonstrations are needed, found {len(positions)}")
+    if len(positions) < MIN_DEMONSTRATIONS:
+        raise SimInputError(f"{file}: {len(positions)} demonstration(s); a skill needs at least {MIN_DEMONSTRATIONS} "
+                            f"(the default method's leave-one-out ensemble {ENSEMBLE_DEMONSTRATIONS}): with two, the "
+                            "learned plans drove the tool into the props at up to 366 N")
     duration = float(np.mean([t[-1] - t[0] for t in times]))
     D = preprocess(positions, n_nodes=N_NODES, align=True, smooth=True)
     if via is None:

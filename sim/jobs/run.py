@@ -53,7 +53,7 @@ from mccb.threads import single_threaded
 from sim.api import RolloutSettings, Video
 from sim.jobs.budget import check_budget
 from sim.jobs.config import RunConfig
-from sim.jobs.demonstrations import N_NODES, DemonstrationSet, load_demonstrations
+from sim.jobs.demonstrations import ENSEMBLE_DEMONSTRATIONS, N_NODES, DemonstrationSet, load_demonstrations
 from sim.jobs.planning import TABLE_CLEARANCE, plan_scenes, planned_tasks, reproduce_in_scene
 from sim.jobs.worker import make_sim_executor, run_scenes
 from sim.report import figures
@@ -143,6 +143,10 @@ def _run_in(folder: RunFolder, config: RunConfig, data: DemonstrationSet, pool: 
     t_loaded = time.perf_counter()
     say(f"{config.skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB "
         f"(via nodes {data.via_nodes})")
+    if len(data.raw) < ENSEMBLE_DEMONSTRATIONS:
+        say(f"warning: {len(data.raw)} demonstrations: the default method's leave-one-out ensemble needs "
+            f"{ENSEMBLE_DEMONSTRATIONS}, so this is the paper's single model, which passes fewer new scenes "
+            "(with 4 demonstrations 75-100 % of them, with 3 50-75 %)")
     figures.preload()  # matplotlib imported once here: forked workers draw their scenes' figures without importing it
     with single_threaded():  # one BLAS thread, as in the workers: the same numbers on any machine load
         model = learn_skill(data, executor=pool)  # the leave-one-out models on the pool's workers
