@@ -244,16 +244,18 @@ def test_invalid_input_error_is_value_error() -> None:
         ProMPBaseline().fit(np.zeros((1, 10, 3)))
 
 
-# ---------------------------------------------------------------- real RAIL data
+# ---------------------------------------------------------------- realistic 3-D data
 
 
 @pytest.fixture(scope="module")
-def rail_picking(rail_dir: Path) -> np.ndarray:
-    """RAIL picking resampled to T nodes (the shared rail_dir fixture skips with a how-to without the data)."""
+def rail_picking() -> np.ndarray:
+    """Picking demonstrations (the package's, RAIL format) resampled to T nodes."""
     from mccb.datasets import load_rail
     from mccb.preprocessing import resample
 
-    return np.array([resample(X, T) for X in load_rail(rail_dir / "subject_5_picking.mat")])
+    from conftest import EMBEDDED_PICKING
+
+    return np.array([resample(X, T) for X in load_rail(EMBEDDED_PICKING)])
 
 
 def test_rail_picking(rail_picking: np.ndarray) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -52,9 +54,14 @@ def test_saved_files_round_trip_through_the_loaders(two_picking_demos, tmp_path)
     assert len(loaded) == 2 and loaded[0].shape == (1000, 3)
     np.testing.assert_allclose(loaded[1], two_picking_demos.positions[1])
     npz = two_picking_demos.save_npz(tmp_path / "demos.npz")
-    for path in (mat, npz):
+    for path in (mat, npz):  # read back, and refused for learning: two are too few (load_demonstrations)
+        with pytest.raises(ValueError, match="2 demonstration.*at least 3"):
+            load_demonstrations("picking", path)
+    three = replace(two_picking_demos, positions=[*two_picking_demos.positions, two_picking_demos.positions[0]],
+                    times=[*two_picking_demos.times, two_picking_demos.times[0]])
+    for path in (three.save_mat(tmp_path / "three.mat"), three.save_npz(tmp_path / "three.npz")):
         data = load_demonstrations("picking", path)
-        assert data.via_nodes == [31, 64]
+        assert data.via_nodes == [31, 64] and len(data.raw) == 3
         assert data.duration == pytest.approx(8.5)
 
 

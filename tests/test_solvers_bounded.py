@@ -18,9 +18,11 @@ from mccb.constraints import Bounds
 from mccb.exceptions import InfeasibleProblemError
 from mccb.solvers import BoundedSolver, ConvexSolver
 
+from conftest import EMBEDDED_PICKING
 
-def _model(rail_dir, T):
-    raw = mccb.datasets.load_rail(rail_dir / "subject_5_picking.mat")
+
+def _model(T):
+    raw = mccb.datasets.load_rail(EMBEDDED_PICKING)  # the package's picking demonstrations: realistic 3-D input
     D = mccb.preprocess(raw, n_nodes=T)
     via_nodes = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
     model = mccb.MCCB(weights="uniform").fit(D, via_nodes=via_nodes)
@@ -34,8 +36,8 @@ def _model(rail_dir, T):
 
 
 @pytest.fixture(scope="module")
-def long_problem(rail_dir):
-    return _model(rail_dir, 3000)
+def long_problem():
+    return _model(3000)
 
 
 def _reduced_cvxpy(solver: BoundedSolver, points, bounds):
@@ -124,8 +126,8 @@ def test_step_bound_at_3000_nodes_meets_the_kkt_conditions(long_problem):
 
 
 @pytest.mark.parametrize("side", ["lower", "upper", "both"])
-def test_small_problem_agrees_with_clarabel(rail_dir, side):
-    model, points, lower, step = _model(rail_dir, 100)
+def test_small_problem_agrees_with_clarabel(side):
+    model, points, lower, step = _model(100)
     free = model.reproduce(points.values[0], points.values[-1], dict(zip(points.nodes[1:-1], points.values[1:-1])))
     upper = np.full((100, 3), np.inf)
     upper[10:30, 1] = free[10:30, 1] - 0.005  # push a stretch of the y-axis down by 5 mm

@@ -9,13 +9,15 @@ import mccb
 import mccb.balancing as balancing
 from mccb.surrogate import ReducedSSE
 
+from conftest import EMBEDDED_PICKING
+
 T = 2200  # 6,600 unknowns in 3-D: above EXACT_SEARCH_UNKNOWNS
 VIA = [round(31 * (T - 1) / 99), round(64 * (T - 1) / 99)]
 
 
 @pytest.fixture(scope="module")
-def demos(rail_dir):
-    raw = mccb.datasets.load_rail(mccb.datasets.rail_path("picking", rail_dir))
+def demos():
+    raw = mccb.datasets.load_rail(EMBEDDED_PICKING)  # the package's picking demonstrations: realistic 3-D input
     return mccb.preprocess(raw, n_nodes=T)
 
 
