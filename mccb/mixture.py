@@ -1,35 +1,49 @@
 """EM for many full-covariance Gaussian mixtures at once: scikit-learn's iteration, batched.
 
 Every coordinate of every model MCCB fits is a small GMM (K <= 8 components over
-d = 1 + n <= 4 columns, a few hundred to a few thousand samples). scikit-learn's
-:class:`~sklearn.mixture.GaussianMixture` fits one at a time and loops over the
-components in Python; at these sizes that overhead is most of the fit (RAIL picking,
-K = 8, 700 samples: about 0.8 ms an EM iteration per GMM, plus a 7.6 ms k-means start
-it discards when the start is given; the batch of a model's three GMMs here costs
-about 0.9 ms an iteration in all, 24 ms against 80 ms for the three fits).
-:func:`fit_mixtures` runs the same EM on a batch of B mixtures with the same K and d
-in one set of array operations:
+d = 1 + n <= 4 columns, a few hundred to a few thousand samples), and the default
+fit (:mod:`mccb.components`, :mod:`mccb.ensemble`) fits about a hundred of them.
+:func:`fit_mixtures` runs scikit-learn's EM (:class:`~sklearn.mixture.GaussianMixture`,
+``covariance_type="full"``, ``n_init=1``, given initial weights, means and precisions)
+on a batch of B mixtures with the same K and d in one set of array operations:
 
-* E-step, for component k with precision :math:`P_k = U_k U_k^\\top`:
+* E-step, for component k with precision :math:`P_k = \\Sigma_k^{-1}`:
 
-  .. math:: \\log p_{ik} = \\log\\pi_k - \\tfrac12\\big(d\\log 2\\pi
-            + \\lVert (x_i - \\mu_k)^\\top U_k \\rVert^2\\big) + \\sum_j \\log (U_k)_{jj},
-     \\qquad r_{ik} = \\exp\\big(\\log p_{ik} - \\operatorname{logsumexp}_k \\log p_{ik}\\big);
+  .. math:: \\log p_{ik} = \\log\\pi_k - \\tfrac12\\big(d\\log 2\\pi - \\log\\det P_k
+            + (x_i - \\mu_k)^\\top P_k (x_i - \\mu_k)\\big),
+     \\qquad r_{ik} = \\frac{\\exp(\\log p_{ik})}{\\sum_l \\exp(\\log p_{il})};
 
 * M-step: :math:`n_k = \\sum_i r_{ik} + 10\\,\\varepsilon`, :math:`\\pi_k = n_k / \\sum_l n_l`,
   :math:`\\mu_k = \\sum_i r_{ik} x_i / n_k`,
   :math:`\\Sigma_k = \\sum_i r_{ik} (x_i - \\mu_k)(x_i - \\mu_k)^\\top / n_k + \\lambda I`;
 
-* stop when the mean log-likelihood :math:`\\frac1M \\sum_i \\operatorname{logsumexp}_k
-  \\log p_{ik}` (taken in the E-step, before the M-step) changes by less than ``tol``,
-  or after ``max_iter`` iterations; each mixture stops on its own.
+* stop when the mean log-likelihood :math:`\\frac1M \\sum_i \\log \\sum_k p_{ik}` (taken
+  in the E-step, before the M-step) changes by less than ``tol``, or after ``max_iter``
+  iterations; each mixture stops on its own.
 
 These are scikit-learn's formulas, constants and stopping rule (``_e_step``,
-``_m_step``, ``_estimate_gaussian_parameters``, ``fit_predict`` with ``n_init=1``
-and given initial weights, means and precisions), so the result equals
-``GaussianMixture(covariance_type="full", ...).fit`` to rounding; the tests check
-it against scikit-learn. Mixtures of different sample counts share a batch by
-padding with samples of weight zero, which add exact zeros to every sum.
+``_m_step``, ``_estimate_gaussian_parameters``, ``fit_predict``). How they are
+evaluated departs from scikit-learn's for speed: with the monomials
+:math:`\\phi(x) = (1, x_a, x_a x_b)_{a \\le b}` of each sample (F = 1 + d + d(d+1)/2 of
+them), the quadratic form is linear in :math:`\\phi`,
+
+.. math:: \\log p_{ik} = \\theta_k^\\top \\phi(x_i), \\qquad
+          \\sum_i r_{ik}\\, \\phi(x_i) = \\big(n_k,\\ n_k \\mu_k,\\ \\textstyle\\sum_i r_{ik} x_{ia} x_{ib}\\big),
+
+so the E-step's densities of all K components and the M-step's moments are one matrix
+product each over the samples (:math:`\\Sigma_k` is the second moment less
+:math:`\\mu_k \\mu_k^\\top`, with scikit-learn's :math:`n_k` correction), instead of K
+centred (M, d) copies of the samples per step; and :math:`\\exp` is taken only where
+:math:`\\log p_{ik}` is within :data:`_NEGLIGIBLE` of the sample's largest (the rest,
+below :math:`\\varepsilon / (2K)` of it, cannot move the sum by an ulp; ``exp`` of float64
+is scalar code in numpy without AVX-512, 11-30 ns a number, and was the step's largest
+cost). The data are standardised (:mod:`mccb.gmr`), so the moments lose at most a few
+digits to cancellation: the fits equal scikit-learn's to about 1e-12 (the tests check
+1e-10, and the same iteration counts). On RAIL picking's 18 leave-one-out GMMs at K = 8,
+one batch: 93 ms against 399 ms for scikit-learn's formulas batched by model.
+Mixtures of different sample counts share a batch by padding with zero monomials and
+zero weights, which add exact zeros to every sum; a mixture's fit does not depend on
+which others share its batch, as long as the padded length is the same.
 """
 
 from __future__ import annotations
@@ -65,8 +79,14 @@ class MixtureFit:
     converged: bool
 
 
-def _precision_factor(cov: np.ndarray) -> np.ndarray:
-    """U with U U^T = inv(cov), upper triangular (scikit-learn's ``precisions_cholesky_``)."""
+def _negligible(K: int) -> float:
+    """The log-density gap below a sample's largest past which a component's share is under
+    eps / (2K) of the sum: its exp cannot change the sum's rounding, and is taken as zero."""
+    return float(np.log(np.finfo(float).eps / (2 * K)))
+
+
+def _precision(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Precision matrices inv(cov) and their log-determinants, by Cholesky factors."""
     try:
         L = np.linalg.cholesky(cov)
     except np.linalg.LinAlgError:
@@ -74,30 +94,72 @@ def _precision_factor(cov: np.ndarray) -> np.ndarray:
             "fitting a Gaussian mixture failed: a component's covariance is not positive definite "
             "(too few distinct samples for the components, or collapsed samples); use fewer "
             "components or increase reg_covar") from None
-    eye = np.broadcast_to(np.eye(cov.shape[-1]), cov.shape)
-    return np.swapaxes(np.linalg.solve(L, eye), -1, -2)
+    L_inv = np.linalg.inv(L)
+    return np.swapaxes(L_inv, -1, -2) @ L_inv, -2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)
 
 
-def _log_prob(X: np.ndarray, means: np.ndarray, U: np.ndarray, log_w: np.ndarray) -> np.ndarray:
-    """(B, K, M) weighted log densities log pi_k + log N(x_i; mu_k, Sigma_k)."""
-    d = X.shape[-1]
-    Y = X[:, None] @ U - (means[:, :, None, :] @ U)  # (B, K, M, d)
-    log_det = np.log(np.diagonal(U, axis1=-2, axis2=-1)).sum(-1)  # (B, K)
-    return -0.5 * (d * _LOG_2PI + np.einsum("bkmd,bkmd->bkm", Y, Y)) + (log_det + log_w)[:, :, None]
+def _monomials(samples: Sequence[np.ndarray], M: int) -> tuple[np.ndarray, np.ndarray]:
+    """(B, M, F) monomials (1, x_a, x_a x_b for a <= b) of each sample, zero on padding, and the (B, M) mask."""
+    d = samples[0].shape[1]
+    a, b = np.triu_indices(d)
+    phi = np.zeros((len(samples), M, 1 + d + len(a)))
+    mask = np.zeros((len(samples), M))
+    for i, s in enumerate(samples):
+        phi[i, :len(s), 0] = 1.0
+        phi[i, :len(s), 1:1 + d] = s
+        phi[i, :len(s), 1 + d:] = s[:, a] * s[:, b]
+        mask[i, :len(s)] = 1.0
+    return phi, mask
 
 
-def _e_step(X, mask, counts, means, U, log_w):
-    """Mean log-likelihood (B,) and responsibilities (B, K, M), zero on padding."""
-    lp = _log_prob(X, means, U, log_w)
+def _log_density_coefficients(w: np.ndarray, mu: np.ndarray, P: np.ndarray, log_det: np.ndarray) -> np.ndarray:
+    """(B, K, F) coefficients theta with log pi_k + log N(x; mu_k, inv(P_k)) = theta_k . phi(x)."""
+    d = mu.shape[-1]
+    a, b = np.triu_indices(d)
+    P_mu = (P @ mu[..., None])[..., 0]
+    theta = np.empty((*w.shape, 1 + d + len(a)))
+    theta[..., 0] = np.log(w) + 0.5 * (log_det - d * _LOG_2PI - (P_mu * mu).sum(-1))
+    theta[..., 1:1 + d] = P_mu
+    theta[..., 1 + d:] = P[..., a, b] * np.where(a == b, -0.5, -1.0)  # x'Px = sum_a P_aa x_a^2 + 2 sum_{a<b} P_ab x_a x_b
+    return theta
+
+
+def _e_step(phi_t: np.ndarray, mask: np.ndarray, counts: np.ndarray, theta: np.ndarray,
+            negligible: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean log-likelihood (B,) and responsibilities (B, K, M), zero on padding, from the
+    monomials (B, F, M)."""
+    lp = theta @ phi_t  # (B, K, M)
     top = lp.max(axis=1, keepdims=True)
-    norm = np.log(np.exp(lp - top).sum(axis=1)) + top[:, 0]  # (B, M) logsumexp over k
-    resp = np.exp(lp - norm[:, None]) * mask[:, None]
-    return (norm * mask).sum(-1) / counts, resp
+    lp -= top
+    e = np.zeros_like(lp)
+    np.exp(lp, out=e, where=lp > negligible)
+    total = e.sum(axis=1, keepdims=True)
+    ll = ((np.log(total[:, 0]) + top[:, 0]) * mask).sum(-1) / counts
+    e *= mask[:, None] / total
+    return ll, e
+
+
+def _moments_m_step(resp: np.ndarray, phi: np.ndarray, d: int, reg_covar: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The M-step of the module doc from the responsibilities' moments of the monomials."""
+    S = resp @ phi  # (B, K, F): sum_i r_ik phi(x_i)
+    a, b = np.triu_indices(d)
+    nk = S[..., 0] + 10 * np.finfo(float).eps
+    means = S[..., 1:1 + d] / nk[..., None]
+    second = np.empty((*nk.shape, d, d))
+    second[..., a, b] = S[..., 1 + d:]
+    second[..., b, a] = S[..., 1 + d:]
+    # sum_i r (x - mu)(x - mu)' = S_xx - (2 n_k - sum_i r) mu mu' with mu = S_x / n_k (n_k has the 10 eps)
+    cov = (second - (2 * nk - S[..., 0])[..., None, None] * (means[..., :, None] * means[..., None, :])) \
+        / nk[..., None, None]
+    cov[..., np.arange(d), np.arange(d)] += reg_covar
+    return nk / nk.sum(-1, keepdims=True), means, cov
 
 
 def m_step(X: np.ndarray, resp: np.ndarray, reg_covar: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weights (B, K), means (B, K, d) and covariances (B, K, d, d) from samples X (B, M, d) and
-    responsibilities (B, K, M) (zero on padding): the M-step of the module doc."""
+    responsibilities (B, K, M) (zero on padding): scikit-learn's M-step, with centred samples
+    (for a start from given responsibilities, e.g. k-means labels)."""
     eps = 10 * np.finfo(float).eps
     nk = resp.sum(-1) + eps  # (B, K)
     means = (resp @ X) / nk[..., None]  # (B, K, d)
@@ -137,35 +199,35 @@ def fit_mixtures(samples: Sequence[np.ndarray], weights_init: np.ndarray, means_
             or np.shape(means_init) != (B, K, d) or np.shape(precisions_init) != (B, K, d, d)):
         raise InvalidInputError("fit_mixtures: samples (M_b, d), weights (B, K), means (B, K, d) and "
                                 "precisions (B, K, d, d) must agree")
-    M = max(len(s) for s in samples)
-    X = np.zeros((B, M, d))
-    mask = np.zeros((B, M))
-    for b, s in enumerate(samples):
-        X[b, :len(s)] = s
-        mask[b, :len(s)] = 1.0
+    phi, mask = _monomials(samples, max(len(s) for s in samples))
     counts = mask.sum(-1)
     w = np.array(weights_init, dtype=float)
     mu = np.array(means_init, dtype=float)
-    # scikit-learn's initial precision factor is the lower Cholesky factor of the given precision;
-    # any U with U U^T = P gives the same densities
-    U = np.linalg.cholesky(np.asarray(precisions_init, dtype=float))
-    cov = np.linalg.inv(np.asarray(precisions_init, dtype=float))
+    P = np.array(precisions_init, dtype=float)
+    log_det = 2.0 * np.log(np.diagonal(np.linalg.cholesky(P), axis1=-2, axis2=-1)).sum(-1)
+    cov = np.linalg.inv(P)
+    negligible = _negligible(K)
     n_iter = np.zeros(B, dtype=int)
     converged = np.zeros(B, dtype=bool)
     lower = np.full(B, -np.inf)
     active = np.arange(B)
+    # the active mixtures' monomials (and their transposes for the E-step), taken again only when one stops
+    phi_a, phi_t, mask_a, counts_a = phi, np.ascontiguousarray(np.swapaxes(phi, 1, 2)), mask, counts
     for it in range(1, max_iter + 1):
         a = active
-        ll, resp = _e_step(X[a], mask[a], counts[a], mu[a], U[a], np.log(w[a]))
-        w_a, mu_a, cov_a = m_step(X[a], resp, reg_covar)
-        w[a], mu[a], cov[a], U[a] = w_a, mu_a, cov_a, _precision_factor(cov_a)
+        ll, resp = _e_step(phi_t, mask_a, counts_a, _log_density_coefficients(w[a], mu[a], P[a], log_det[a]),
+                           negligible)
+        w[a], mu[a], cov[a] = _moments_m_step(resp, phi_a, d, reg_covar)
+        P[a], log_det[a] = _precision(cov[a])
         change = ll - lower[a]
         lower[a] = ll
         n_iter[a] = it
         done = np.abs(change) < tol
-        converged[a[done]] = True
-        active = a[~done]
-        if len(active) == 0:
-            break
+        if done.any():
+            converged[a[done]] = True
+            active = a[~done]
+            if len(active) == 0:
+                break
+            phi_a, phi_t, mask_a, counts_a = phi_a[~done], phi_t[~done], mask_a[~done], counts_a[~done]
     return [MixtureFit(w[b].copy(), mu[b].copy(), cov[b].copy(), int(n_iter[b]), bool(converged[b]))
             for b in range(B)]
