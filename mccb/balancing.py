@@ -48,19 +48,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import combinations, product
-from typing import Callable, Sequence
+from typing import Callable, Generator, Sequence
 
 import numpy as np
 
+from mccb.banded import BLOCK
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
 from mccb.objective import CoordinateCost
-from mccb.solvers import EqualitySolver
+from mccb.solvers import EqualitySolver, solve_systems
 from mccb.surrogate import ReducedSSE
 
 __all__ = [
     "scaling_factors",
     "simplex_grid",
     "search_alpha",
+    "search_alphas",
+    "AlphaProblem",
     "AlphaSearchResult",
     "BalanceProblem",
     "BALANCES",
@@ -151,19 +154,48 @@ def search_alpha(
         resolution: Grid step is ``1 / resolution``.
         tolerance: Smallest pattern-search step.
     """
-    beta = np.asarray(beta, dtype=float)
-    error = _ExactError(solver, beta, demos, nodes)
-    # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
-    # result is never worse than the paper's "uniform" baseline either.
-    grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
-    if solver.n_nodes * solver.n_dims > EXACT_SEARCH_UNKNOWNS:
-        return _surrogate_search(error, grid, resolution, tolerance)
-    errors = error.many(grid)
-    best = int(np.argmin(errors))
-    alpha, best_error = grid[best].copy(), float(errors[best])
-    grid_error = best_error
-    alpha, best_error = _pattern_search(error, alpha, best_error, 0.5 / resolution, tolerance)
-    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved)
+    return search_alphas([AlphaProblem(solver, beta, demos, nodes)], resolution, tolerance)[0]
+
+
+@dataclass(frozen=True)
+class AlphaProblem:
+    """One model's alpha search (:func:`search_alphas`): the arguments of :func:`search_alpha`."""
+
+    solver: EqualitySolver
+    beta: np.ndarray
+    demos: np.ndarray
+    nodes: np.ndarray
+
+
+def search_alphas(problems: Sequence[AlphaProblem], resolution: int = 20,
+                  tolerance: float = 1e-4) -> list[AlphaSearchResult]:
+    """:func:`search_alpha` for many models at once (the default fit's leave-one-out models).
+
+    Each model's search is exactly its own (the same points evaluated in the same order, to the
+    same numbers); the exact searches only share their banded solves: each grid is solved in one
+    batch, and the pattern searches advance side by side, the next point of each solved together
+    (:func:`mccb.solvers.solve_systems`). Long demonstrations (more than
+    :data:`EXACT_SEARCH_UNKNOWNS` unknowns) take the surrogate path, one model at a time.
+    """
+    results: list[AlphaSearchResult | None] = [None] * len(problems)
+    exact: list[tuple[int, _ExactError, np.ndarray, float]] = []  # (index, error, grid minimiser, its error)
+    for i, p in enumerate(problems):
+        beta = np.asarray(p.beta, dtype=float)
+        error = _ExactError(p.solver, beta, p.demos, p.nodes)
+        # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
+        # result is never worse than the paper's "uniform" baseline either.
+        grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
+        if p.solver.n_nodes * p.solver.n_dims > EXACT_SEARCH_UNKNOWNS:
+            results[i] = _surrogate_search(error, grid, resolution, tolerance)
+            continue
+        errors = error.many(grid)
+        best = int(np.argmin(errors))
+        exact.append((i, error, grid[best].copy(), float(errors[best])))
+    searches = [_pattern_steps(alpha, e, 0.5 / resolution, tolerance) for _, _, alpha, e in exact]
+    for (i, error, _, grid_error), (alpha, best_error) in zip(exact, _run_side_by_side(searches, [x[1] for x in exact])):
+        results[i] = AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error,
+                                       n_evaluations=error.n_solved)
+    return results  # type: ignore[return-value]
 
 
 #: Most numbers :meth:`_ExactError.many` holds at once (4 MB; as fast as one batch of the whole grid at
@@ -174,37 +206,39 @@ MANY_FLOATS = 500_000
 class _ExactError:
     """The demonstrations' total reproduction SSE at alpha (eq. 19), each alpha solved once.
 
-    ``error(alpha, learn=f)`` also hands a newly solved (N, T, n) reproduction to ``f``.
+    ``error(alpha, learn=f)`` (the long-demonstration path, on the solver's cached LAPACK
+    factorisations) also hands a newly solved (N, T, n) reproduction to ``f``; :meth:`many` and
+    :func:`_solve_errors` (the exact search) solve by :func:`mccb.solvers.solve_systems`.
     """
 
     def __init__(self, solver: EqualitySolver, beta: np.ndarray, demos: np.ndarray, nodes: np.ndarray) -> None:
         self.solver, self.beta, self.demos, self.nodes = solver, beta, demos, nodes
         self.values = demos[:, nodes, :]
+        # the demonstrations in the solutions' layout of solve_systems: row k * N + j, entry k of demonstration j
+        self.flat_demos = demos.reshape(demos.shape[0], -1).T.ravel()
         self._cache: dict[bytes, float] = {}
 
     @property
     def n_solved(self) -> int:
         return len(self._cache)
 
+    def known(self, alpha: np.ndarray) -> float | None:
+        """The error at alpha if it was solved already, else None."""
+        return self._cache.get(np.asarray(alpha, dtype=float).tobytes())
+
     def many(self, alphas: np.ndarray) -> np.ndarray:
-        """The errors at each row of ``alphas``, the new ones solved in one batch
-        (:meth:`mccb.solvers.EqualitySolver.solve_many`)."""
+        """The errors at each row of ``alphas``, the new ones solved in one batch (:func:`_solve_errors`)."""
         keys = [np.asarray(a, dtype=float).tobytes() for a in alphas]
         new, seen = [], set(self._cache)
         for i, k in enumerate(keys):  # not solved yet, each once
             if k not in seen:
                 seen.add(k)
                 new.append(i)
-        # in chunks of about MANY_FLOATS numbers (the systems, their right-hand sides and solutions)
-        size = self.solver.n_nodes * self.solver.n_dims * (self.values.shape[1] * self.values.shape[2]
-                                                           + 3 * self.demos.shape[0])
-        chunk = max(1, MANY_FLOATS // size)
+        # in chunks of about MANY_FLOATS numbers (the solutions and their differences to the demonstrations)
+        chunk = max(BLOCK, MANY_FLOATS // (2 * len(self.flat_demos)) // BLOCK * BLOCK)
         for c in range(0, len(new), chunk):
             part = new[c:c + chunk]
-            X, ok = self.solver.solve_many(alphas[part] / self.beta, self.nodes, self.values)
-            sse = np.where(ok, np.sum((X - self.demos[None]) ** 2, axis=(1, 2, 3)), np.inf)
-            for i, e in zip(part, sse):
-                self._cache[keys[i]] = float(e)
+            _solve_errors([self] * len(part), alphas[part])
         return np.array([self._cache[k] for k in keys])
 
     def __call__(self, alpha: np.ndarray, learn: Callable[[np.ndarray], object] | None = None) -> float:
@@ -219,6 +253,46 @@ class _ExactError:
             if learn is not None:
                 learn(X)
         return self._cache[key]
+
+
+def _solve_errors(errors: Sequence[_ExactError], alphas: np.ndarray) -> np.ndarray:
+    """The error of ``errors[g]`` at ``alphas[g]`` for each g, solved in one batch and cached.
+
+    Each error is summed over its own row (pairwise, as numpy does along a contiguous axis), so
+    it does not depend on what else is in the batch.
+    """
+    alphas = np.asarray(alphas, dtype=float)
+    first = errors[0]
+    same = all(e is first for e in errors)
+    beta = first.beta if same else np.stack([e.beta for e in errors])
+    x, ok = solve_systems([e.solver for e in errors], alphas / beta, first.nodes, [e.values for e in errors])
+    target = first.flat_demos if same else np.stack([e.flat_demos for e in errors])
+    sse = np.where(ok, np.square(x.T - target).sum(axis=1), np.inf)
+    for e, a, v in zip(errors, alphas, sse):
+        e._cache[a.tobytes()] = float(v)
+    return sse
+
+
+def _run_side_by_side(searches: Sequence[Generator[np.ndarray, float, tuple[np.ndarray, float]]],
+                      errors: Sequence[_ExactError]) -> list[tuple[np.ndarray, float]]:
+    """Run pattern searches (:func:`_pattern_steps`) side by side: each round, the next point of
+    every unfinished search, those not solved yet solved in one batch (:func:`_solve_errors`).
+    Returns each search's result."""
+    results: list[tuple[np.ndarray, float] | None] = [None] * len(searches)
+    pending: dict[int, np.ndarray] = {}
+    for i, search in enumerate(searches):
+        pending[i] = next(search)
+    while pending:
+        new = [i for i, a in pending.items() if errors[i].known(a) is None]
+        if new:
+            _solve_errors([errors[i] for i in new], np.stack([pending[i] for i in new]))
+        for i in list(pending):
+            try:
+                pending[i] = searches[i].send(errors[i].known(pending[i]))
+            except StopIteration as stop:
+                results[i] = stop.value
+                del pending[i]
+    return results  # type: ignore[return-value]
 
 
 def _simplex_qp(alpha: np.ndarray, b: np.ndarray, G: np.ndarray) -> np.ndarray:
@@ -358,7 +432,23 @@ def _pattern_search(
     f: Callable[[np.ndarray], float], x: np.ndarray, fx: float, step: float, tolerance: float,
     max_step: float | None = None,
 ) -> tuple[np.ndarray, float]:
-    """Compass search on the simplex along the edge directions e_i - e_k.
+    """Compass search on the simplex along the edge directions e_i - e_k (:func:`_pattern_steps`),
+    evaluating f at each point it asks for."""
+    search = _pattern_steps(x, fx, step, tolerance, max_step)
+    try:
+        y = next(search)
+        while True:
+            y = search.send(f(y))
+    except StopIteration as stop:
+        return stop.value
+
+
+def _pattern_steps(
+    x: np.ndarray, fx: float, step: float, tolerance: float, max_step: float | None = None,
+) -> Generator[np.ndarray, float, tuple[np.ndarray, float]]:
+    """Compass search on the simplex along the edge directions e_i - e_k, as a generator: it yields
+    each point to evaluate, is sent its value, and returns (x, f(x)) (:func:`_pattern_search`
+    drives one search; :func:`_run_side_by_side` many).
 
     A sweep tries every direction in turn, keeping each improving step; a sweep without one
     halves the step, and the search ends when the step falls below ``tolerance`` (no edge step
@@ -380,7 +470,7 @@ def _pattern_search(
             if np.any(y < -1e-15):
                 y = np.clip(y, 0.0, None)
                 y /= y.sum()
-            fy = f(y)
+            fy = yield y
             if fy < fx - 1e-15 * max(1.0, abs(fx)):
                 x, fx, improved = y, fy, True
         if not improved:

@@ -37,11 +37,12 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dpbtrf as _pbtrf
 from scipy.linalg.lapack import dpbtrs as _pbtrs
 
+from mccb.banded import solve_weighted
 from mccb.constraints import Bounds, PointConstraints
-from mccb.exceptions import InfeasibleProblemError, SolverError
+from mccb.exceptions import InfeasibleProblemError, InvalidInputError, SolverError
 from mccb.objective import CoordinateCost
 
-__all__ = ["EqualitySolver", "BoundedSolver", "SolveReport", "ConvexSolver", "lower_band"]
+__all__ = ["EqualitySolver", "BoundedSolver", "SolveReport", "ConvexSolver", "lower_band", "solve_systems"]
 
 
 def lower_band(H: sp.spmatrix, bandwidth: int) -> np.ndarray:
@@ -94,19 +95,16 @@ class EqualitySolver:
         self._factors: OrderedDict = OrderedDict()
         self.n_nodes = self.costs[0].n_nodes
         self.n_dims = self.costs[0].n_dims
-        self.bandwidth = self._bandwidth()
-        self._bands = np.stack([lower_band(c.H, self.bandwidth) for c in self.costs])  # (C, bw+1, nT)
+        self.bandwidth = max(c.band.shape[0] for c in self.costs) - 1
+        self._bands = np.zeros((len(self.costs), self.bandwidth + 1, self.n_nodes * self.n_dims))  # (C, bw+1, nT)
+        for band, c in zip(self._bands, self.costs):
+            band[:c.band.shape[0]] = c.band
         N = self.n_nodes * self.n_dims
         self._g = np.stack([c.g for c in self.costs])  # (C, nT)
+        # the bands as (nT (bw+1), C), row j (bw+1) + i holding H_c[j + i, j] (mccb.banded's storage)
+        self._bands_t = np.ascontiguousarray(self._bands.transpose(2, 1, 0)).reshape(-1, len(self.costs))
         self._patterns: dict = {}
-
-    def _bandwidth(self) -> int:
-        bw = 0
-        for c in self.costs:
-            C = c.H.tocoo()
-            if C.nnz:
-                bw = max(bw, int(np.max(np.abs(C.row - C.col))))
-        return bw
+        self._rhs_cache: dict = {}
 
     def _columns(self, ab: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Non-zeros of the columns ``H[:, idx]`` of the symmetric matrix in lower band storage ``ab``
@@ -260,10 +258,10 @@ class EqualitySolver:
     def solve_many(self, weights: np.ndarray, nodes: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`solve` for many weight vectors at once (the alpha search's grid).
 
-        The G banded systems are assembled in a few array operations (the weighted
-        bands, the fixed pattern and the coupling to the fixed entries are linear in the
-        weights), then each is factorised by LAPACK; the same numbers as G calls of
-        :meth:`solve`, up to rounding, at about a fifth of the cost at 100 nodes.
+        The G banded systems are assembled in a few array operations (the weighted bands and
+        right-hand sides are linear in the weights) and factorised and solved side by side by
+        :func:`mccb.banded.cholesky_solve`: the same numbers as G calls of :meth:`solve`, up to
+        rounding (bit for bit on the development machine), at about a sixth of the cost.
 
         Args:
             weights: (G, C) non-negative weights, one row per problem.
@@ -273,28 +271,80 @@ class EqualitySolver:
         Returns:
             ``(X, ok)``: (G, B, T, n) trajectories and (G,) whether each problem has a
             unique minimiser (``solve`` raises :class:`InfeasibleProblemError` where it is
-            False; X is NaN there).
+            False; X is meaningless there).
         """
         W = np.atleast_2d(np.asarray(weights, dtype=float))
-        nodes = np.asarray(nodes, dtype=np.intp)
-        values = np.asarray(values, dtype=float)
-        G, B, N = W.shape[0], values.shape[0], self._bands.shape[2]
-        V = values.reshape(B, len(nodes) * self.n_dims).T  # (k, B)
-        ab, d, rhs0, (rows, cols, vals) = self._systems(W, nodes)
-        fixed_idx = self._pattern(nodes)[0]
-        coupling = np.zeros((G, N, len(fixed_idx)))
-        coupling[:, rows, cols] = vals  # H_{:,C} (each entry once)
-        rhs = rhs0[:, :, None] - coupling @ V  # (G, N, B)
-        rhs[:, fixed_idx, :] = d[:, None, None] * V[None]
-        out = np.full((G, N, B), np.nan)
-        ok = np.ones(G, dtype=bool)
-        for g in range(G):
-            factor, info = _pbtrf(ab[g], lower=1)
-            if info != 0:
-                ok[g] = False
-                continue
-            out[g], info = _pbtrs(factor, rhs[g], lower=1)
-        return out.transpose(0, 2, 1).reshape(G, B, self.n_nodes, self.n_dims), ok
+        flat, ok = solve_systems([self] * len(W), W, nodes, [values] * len(W))
+        B = np.shape(values)[0]
+        return flat.reshape(self.n_nodes, self.n_dims, B, len(W)).transpose(3, 2, 0, 1), ok
+
+    def _fixed_band(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fixed entries of these nodes and the rows of the (T n width, G) band storage of
+        :func:`mccb.banded.cholesky_solve` that couple to them (zeroed in the reduced system)."""
+        fixed_idx, fixed, _ = self._pattern(nodes)
+        width, N = self.bandwidth + 1, self.n_nodes * self.n_dims
+        i = np.arange(width)
+        # row j * width + i holds H[j + i, j]: it couples to a fixed entry if j or j + i is one
+        j = np.concatenate([np.repeat(fixed_idx, width), (fixed_idx[:, None] - i[None, :]).ravel()])
+        offs = np.concatenate([np.tile(i, len(fixed_idx)), np.tile(i, len(fixed_idx))])
+        keep = (j >= 0) & (j + offs < N)
+        return fixed_idx, np.unique(j[keep] * width + offs[keep])
+
+    def _fixed_rhs(self, nodes: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """(T n B, C): per cost, :math:`g_c - H_{c,:C} v_b` for fixed values v_b of each of the B
+        problems, row ``k * B + b`` (its fixed rows are overwritten by the reduced system)."""
+        key = (nodes.tobytes(), values.tobytes())
+        if key not in self._rhs_cache:
+            fixed_idx = self._pattern(nodes)[0]
+            V = values.reshape(values.shape[0], -1).T  # (k, B)
+            parts = []
+            for band, c in zip(self._bands, self.costs):
+                rows, cols, vals = self._columns(band, fixed_idx)
+                coupling = np.zeros((len(c.g), len(fixed_idx)))
+                coupling[rows, cols] = vals  # H_c[:, fixed]
+                parts.append(c.g[:, None] - coupling @ V)  # (T n, B)
+            self._rhs_cache[key] = np.stack(parts, axis=-1).reshape(-1, len(self.costs))
+            while len(self._rhs_cache) > 2:
+                self._rhs_cache.pop(next(iter(self._rhs_cache)))
+        return self._rhs_cache[key]
+
+
+def solve_systems(solvers: Sequence[EqualitySolver], weights: np.ndarray, nodes: np.ndarray,
+                  values: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The reduced systems of many solvers and weights at once: problem g is ``solvers[g]`` at
+    ``weights[g]`` with the B sets of fixed positions ``values[g]`` (B, m, n) at ``nodes``.
+
+    The solvers must share T, n and the band (the models of one default fit do); the same
+    solver may appear many times (an alpha search's grid), and its systems are then assembled
+    by one matrix product. Each problem's numbers are its own, whatever else is in the batch.
+
+    Returns:
+        ``(x, ok)``: (T n B, G) solutions, row ``k * B + b`` the k-th entry of problem g's b-th
+        trajectory (NaN or meaningless where ``ok`` is False), and (G,) whether each system
+        has a unique minimiser.
+    """
+    W = np.asarray(weights, dtype=float)
+    nodes = np.asarray(nodes, dtype=np.intp)
+    first = solvers[0]
+    G, width, N = len(W), first.bandwidth + 1, first.n_nodes * first.n_dims
+    if any((s.n_nodes, s.n_dims, s.bandwidth) != (first.n_nodes, first.n_dims, first.bandwidth) for s in solvers):
+        raise InvalidInputError("solve_systems: the solvers must share the number of nodes, dimensions and band")
+    values = [np.asarray(v, dtype=float) for v in values]
+    B = values[0].shape[0]
+    owner = np.empty(G, dtype=np.intp)  # the model (solver and values) of each problem
+    index: dict[tuple[int, int], int] = {}
+    firsts: list[int] = []  # each model's first problem
+    for g, (s, v) in enumerate(zip(solvers, values)):
+        key = (id(s), id(v))
+        if key not in index:
+            index[key] = len(firsts)
+            firsts.append(g)
+        owner[g] = index[key]
+    bands = np.stack([solvers[g]._bands_t for g in firsts])
+    parts = np.stack([solvers[g]._fixed_rhs(nodes, values[g]) for g in firsts])
+    fixed_idx, zero_rows = first._fixed_band(nodes)
+    fixed_values = np.stack([values[g].reshape(B, -1).T for g in firsts])  # (S, k, B)
+    return solve_weighted(bands, parts, owner, W, zero_rows, fixed_idx, fixed_values, width)
 
 
 class ConvexSolver:
