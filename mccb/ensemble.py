@@ -80,9 +80,18 @@ def fit_members(make_member: Callable[[], Any], D: np.ndarray, via_nodes: Sequen
 
 
 def fit_subsets(jobs: Sequence[tuple[Any, np.ndarray]], via_nodes: Sequence[int], executor: Any = None) -> list[Any]:
-    """``[model.fit(D_j, via_nodes) for model, D_j in jobs]``, here or on ``executor``."""
+    """``[model.fit(D_j, via_nodes) for model, D_j in jobs]``, here or on ``executor``.
+
+    Here, models of one class that fit many at once (a ``fit_together(models, datasets,
+    via_nodes)`` classmethod, as :meth:`mccb.MCCB.fit_together`: the same models, faster) are
+    fitted so; on ``executor``, one task each.
+    """
     via = [int(v) for v in via_nodes]
     if executor is None:
+        kinds = {type(model) for model, _ in jobs}
+        together = getattr(next(iter(kinds)), "fit_together", None) if len(kinds) == 1 else None
+        if together is not None:
+            return together([model for model, _ in jobs], [D_j for _, D_j in jobs], via)
         return [model.fit(D_j, via_nodes=via) for model, D_j in jobs]
     return executor.map(_fit_job, [(type(model), model.get_params(deep=False), D_j, via) for model, D_j in jobs])
 

@@ -208,14 +208,15 @@ def fit_regressions(models: Sequence[GaussianMixtureRegression], ts: Sequence[np
     """``[m.fit(t, Y) for ...]``, with the EM of models of one size and dimension run as one batch.
 
     Each model is standardised and initialised on its own; models that share K, the
-    sample dimension, ``reg_covar`` and ``max_iter`` run EM together
-    (:func:`mccb.mixture.fit_mixtures`, scikit-learn's iteration: about 3x faster than
-    one :class:`~sklearn.mixture.GaussianMixture` per coordinate). Returns the models.
+    number and dimension of their EM samples, ``reg_covar`` and ``max_iter`` run EM
+    together (:func:`mccb.mixture.fit_mixtures`, scikit-learn's iteration), so no batch is
+    padded and a model's fit does not depend on which others are fitted with it. Returns
+    the models.
     """
     prepared = [m._standardised(t, Y) for m, t, Y in zip(models, ts, Ys)]
     groups: dict[tuple, list[int]] = {}
     for i, (m, (Zs, _, _, _)) in enumerate(zip(models, prepared)):
-        groups.setdefault((int(m.n_components), Zs.shape[1], float(m.reg_covar), int(m.max_iter)), []).append(i)
+        groups.setdefault((int(m.n_components), Zs.shape, float(m.reg_covar), int(m.max_iter)), []).append(i)
     for (_, _, reg_covar, max_iter), idx in groups.items():
         inits = [prepared[i][3] for i in idx]
         fits = fit_mixtures([prepared[i][0] for i in idx], np.stack([p["weights_init"] for p in inits]),

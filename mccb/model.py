@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from mccb.balancing import (BALANCES, DEFAULT_BALANCE, PAPER_BALANCE, AlphaSearchResult, BalanceProblem, balance,
-                            scaling_factors)
+from mccb.balancing import (BALANCES, DEFAULT_BALANCE, PAPER_BALANCE, AlphaProblem, AlphaSearchResult,
+                            BalanceProblem, balance, scaling_factors, search_alphas)
 from mccb.constraints import Bounds, PointConstraints, ViaPoints, batch_points
 from mccb.components import FALLBACK_COMPONENTS, ComponentSearch, candidates_of, held_out_error, selection_nodes
 from mccb.coordinates import DEFAULT_COORDINATES, Coordinate
@@ -38,7 +38,7 @@ from mccb.validation import check_positive_float, check_positive_int, check_via_
 if TYPE_CHECKING:
     from mccb.parallel import Executor
 
-__all__ = ["MCCB", "PRESETS", "Encoding", "encode", "check_demonstrations"]
+__all__ = ["MCCB", "PRESETS", "Encoding", "encode", "encode_many", "check_demonstrations"]
 
 #: The paper's five approaches (Sec. IV). "mccb" is MCCB by :data:`mccb.balancing.DEFAULT_BALANCE`,
 #: the best measured held out: ``"ensemble"`` (:mod:`mccb.ensemble`), the mean reproduction of
@@ -90,18 +90,43 @@ def encode(
     samples EM sees (every k-th, see :class:`~mccb.gmr.GaussianMixtureRegression`);
     GMR is still read at every row.
     """
-    N, T, n = demos.shape
-    operators = [coord.operator(T) for coord in coordinates]
-    rows = [node_times(A.shape[0], T) for A in operators]
-    gmms = [GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, random_state=random_state,
-                                      max_em_samples=max_em_samples) for _ in coordinates]
-    fit_regressions(gmms, [np.tile(t_rows, N) for t_rows in rows],  # one EM batch for all coordinates
-                    [np.concatenate([np.asarray(A @ X) for X in demos]) for A in operators])  # (N R, n) each
-    costs = []
-    for coord, A, t_rows, gmr in zip(coordinates, operators, rows, gmms):
-        pred = gmr.predict(t_rows)
-        costs.append(CoordinateCost(coord.name, A, pred.mean, pred.covariance))
-    return Encoding(costs=tuple(costs), gmms=tuple(gmms))
+    return encode_many([demos], coordinates, [n_components], reg_covar, random_state, max_em_samples)[0]
+
+
+def encode_many(
+    datasets: Sequence[np.ndarray],
+    coordinates: Sequence[Coordinate],
+    n_components: Sequence[int],
+    reg_covar: float = 1e-6,
+    random_state: int | None = 0,
+    max_em_samples: int | None = None,
+) -> list[Encoding]:
+    """:func:`encode` of many sets of demonstrations, set i at ``n_components[i]`` components.
+
+    The same encodings as one :func:`encode` each; the EM of all their GMMs runs in batches
+    (:func:`mccb.gmr.fit_regressions`: one per size and sample count), which is what makes the
+    default fit's thirty leave-one-out encodings cheap.
+    """
+    gmms, ts, Ys, parts = [], [], [], []
+    for demos, K in zip(datasets, n_components):
+        N, T, n = demos.shape
+        operators = [coord.operator(T) for coord in coordinates]
+        rows = [node_times(A.shape[0], T) for A in operators]
+        own = [GaussianMixtureRegression(n_components=K, reg_covar=reg_covar, random_state=random_state,
+                                         max_em_samples=max_em_samples) for _ in coordinates]
+        gmms += own
+        ts += [np.tile(t_rows, N) for t_rows in rows]
+        Ys += [np.concatenate([np.asarray(A @ X) for X in demos]) for A in operators]  # (N R, n) each
+        parts.append((operators, rows, own))
+    fit_regressions(gmms, ts, Ys)
+    encodings = []
+    for operators, rows, own in parts:
+        costs = []
+        for coord, A, t_rows, gmr in zip(coordinates, operators, rows, own):
+            pred = gmr.predict(t_rows)
+            costs.append(CoordinateCost(coord.name, A, pred.mean, pred.covariance))
+        encodings.append(Encoding(costs=tuple(costs), gmms=tuple(own)))
+    return encodings
 
 
 def check_demonstrations(D, who: str = "MCCB") -> np.ndarray:
@@ -293,33 +318,60 @@ class MCCB(BaseEstimator):
 
     def _fit_at(self, D: np.ndarray, nodes: np.ndarray, K: int) -> "MCCB":
         """Encode at K components and learn the weights: one model, no members."""
-        coords = self._coordinates()
-        N, T, n = D.shape
-        self.encoding_ = encode(D, coords, K, float(self.reg_covar), self.random_state, self._em_cap())
+        _fit_models([(self, D, nodes, K)])
+        return self
+
+    @classmethod
+    def fit_together(cls, models: Sequence["MCCB"], datasets: Sequence, via_nodes: Sequence[int] | None = None
+                     ) -> list["MCCB"]:
+        """``[m.fit(D, via_nodes) for m, D in zip(models, datasets)]``: the same fitted models, faster.
+
+        Models of one GMM size each, without ensemble members (e.g. the default fit's
+        leave-one-out models, ``MCCB(n_components=K, weights="paper")``), are fitted together:
+        their GMMs' EM in batches (:func:`encode_many`) and their paper's alpha searches side by
+        side (:func:`mccb.balancing.search_alphas`). Each model's numbers are its own, whatever
+        else is fitted with it. Any other model is fitted on its own.
+
+        Returns:
+            The models, fitted.
+        """
+        if len(models) != len(datasets):
+            raise InvalidInputError(f"{len(models)} models for {len(datasets)} sets of demonstrations")
+        with single_threaded():
+            entries = []
+            for model, D in zip(models, datasets):
+                model._check_params(len(model._coordinates()))
+                D = check_demonstrations(D)
+                candidates = candidates_of(model._n_components(), D.shape[1])
+                if len(candidates) == 1 and not (model._balance() == ENSEMBLE and D.shape[0] >= MIN_DEMONSTRATIONS):
+                    model.component_search_ = None
+                    entries.append((model, D, _balancing_nodes(via_nodes, D.shape[1]), candidates[0]))
+                else:
+                    model._fit(D, via_nodes)
+            _fit_models(entries)
+        return list(models)
+
+    def _set_encoding(self, encoding: Encoding, D: np.ndarray, nodes: np.ndarray, K: int) -> None:
+        """The fitted state of an encoding at K of the demonstrations D: beta, the solvers, no members."""
+        self.encoding_ = encoding
         self.n_components_ = K
-        self.n_nodes_, self.n_dims_ = T, n
+        self.n_nodes_, self.n_dims_ = D.shape[1], D.shape[2]
         self.via_nodes_ = nodes[1:-1].copy()
         self.beta_ = scaling_factors(self.encoding_.costs, D)
         self._init_solvers()
         self.members_: list[MCCB] = []
-        preset = _preset_weights(self.weights, coords, self.beta_)
-        if preset is None:  # a balance by name: "mccb", "paper", ...
-            name = _balance_name(str(self.weights))
-            problem = BalanceProblem(D, nodes, self._equality, self.beta_, self._encoder(coords, K),
-                                     int(self.alpha_resolution))
-            # (the ensemble's own alpha is the paper's, on all N: for cost(), with_weights() and display)
-            result = balance(name, problem)
-            self.alpha_search_: AlphaSearchResult | None = result
-            self.balance_: str | None = name
+
+    def _set_alpha(self, result: AlphaSearchResult | None, name: str | None, preset: np.ndarray | None) -> None:
+        """The weights of a balance's alpha search (``result``, by balance ``name``) or of a preset."""
+        self.alpha_search_: AlphaSearchResult | None = result
+        self.balance_: str | None = name
+        if result is not None:
             self.alpha_ = result.alpha
             self.weights_ = result.alpha / self.beta_
         else:
-            self.alpha_search_ = None
-            self.balance_ = None
             self.weights_ = preset
             a = preset * self.beta_
             self.alpha_ = a / a.sum()
-        return self
 
     def _n_components(self) -> int | str | Sequence[int]:
         """``n_components``, None resolved: ``"auto"`` for the ensemble (the default balance), else the
@@ -574,6 +626,47 @@ class MCCB(BaseEstimator):
     def __repr__(self) -> str:
         w = self.weights if isinstance(self.weights, str) else list(np.asarray(self.weights, dtype=float))
         return f"MCCB(n_components={self.n_components}, weights={w!r}, random_state={self.random_state})"
+
+
+def _fit_models(entries: Sequence[tuple[MCCB, np.ndarray, np.ndarray, int]]) -> None:
+    """Encode and balance models (model, demonstrations, balancing nodes, K), none with members.
+
+    The encodings of models with the same coordinates and GMM settings are fitted by one
+    :func:`encode_many`; the paper's balance of all of them (the ensemble's own alpha is the
+    paper's, on all N: for cost(), with_weights() and display) by one
+    :func:`mccb.balancing.search_alphas` per grid resolution; other balances one by one.
+    """
+    groups: dict[tuple, list[int]] = {}
+    for i, (model, _, _, _) in enumerate(entries):
+        key = (tuple(id(c) for c in model._coordinates()), float(model.reg_covar), model.random_state,
+               model._em_cap())
+        groups.setdefault(key, []).append(i)
+    encodings: list[Encoding | None] = [None] * len(entries)
+    for idx in groups.values():
+        first = entries[idx[0]][0]
+        fitted = encode_many([entries[i][1] for i in idx], first._coordinates(), [entries[i][3] for i in idx],
+                             float(first.reg_covar), first.random_state, first._em_cap())
+        for i, encoding in zip(idx, fitted):
+            encodings[i] = encoding
+    papers: dict[int, list[int]] = {}  # alpha_resolution -> the models balanced by the paper's alpha search
+    for i, ((model, D, nodes, K), encoding) in enumerate(zip(entries, encodings)):
+        model._set_encoding(encoding, D, nodes, K)
+        preset = _preset_weights(model.weights, model._coordinates(), model.beta_)
+        name = _balance_name(str(model.weights)) if preset is None else None
+        if preset is not None:
+            model._set_alpha(None, None, preset)
+        elif name in (PAPER_BALANCE, ENSEMBLE):
+            papers.setdefault(int(model.alpha_resolution), []).append(i)
+        else:
+            problem = BalanceProblem(D, nodes, model._equality, model.beta_,
+                                     model._encoder(model._coordinates(), K), int(model.alpha_resolution))
+            model._set_alpha(balance(name, problem), name, None)
+    for resolution, idx in papers.items():
+        problems = [AlphaProblem(entries[i][0]._equality, entries[i][0].beta_, entries[i][1], entries[i][2])
+                    for i in idx]
+        for i, result in zip(idx, search_alphas(problems, resolution)):
+            model = entries[i][0]
+            model._set_alpha(result, _balance_name(str(model.weights)), None)
 
 
 def _balance_name(weights) -> str | None:
