@@ -52,10 +52,9 @@ from typing import Callable, Generator, Sequence
 
 import numpy as np
 
-from mccb.banded import BLOCK
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
 from mccb.objective import CoordinateCost
-from mccb.solvers import EqualitySolver, solve_systems
+from mccb.solvers import EqualitySolver, SystemBatch
 from mccb.surrogate import ReducedSSE
 
 __all__ = [
@@ -174,33 +173,39 @@ def search_alphas(problems: Sequence[AlphaProblem], resolution: int = 20,
     Each model's search is exactly its own (the same points evaluated in the same order, to the
     same numbers); the exact searches only share their banded solves: each grid is solved in one
     batch, and the pattern searches advance side by side, the next point of each solved together
-    (:func:`mccb.solvers.solve_systems`). Long demonstrations (more than
+    (:class:`mccb.solvers.SystemBatch`). Long demonstrations (more than
     :data:`EXACT_SEARCH_UNKNOWNS` unknowns) take the surrogate path, one model at a time.
     """
     results: list[AlphaSearchResult | None] = [None] * len(problems)
-    exact: list[tuple[int, _ExactError, np.ndarray, float]] = []  # (index, error, grid minimiser, its error)
-    for i, p in enumerate(problems):
-        beta = np.asarray(p.beta, dtype=float)
-        error = _ExactError(p.solver, beta, p.demos, p.nodes)
+    errors = [_ExactError(p.solver, np.asarray(p.beta, dtype=float), p.demos, p.nodes) for p in problems]
+    small = [i for i, p in enumerate(problems) if p.solver.n_nodes * p.solver.n_dims <= EXACT_SEARCH_UNKNOWNS]
+    groups: dict[tuple, list[int]] = {}  # models whose systems can be solved together
+    for i in small:
+        p = problems[i]
+        key = (np.asarray(p.nodes).tobytes(), p.demos.shape, p.solver.bandwidth)
+        groups.setdefault(key, []).append(i)
+    for idx in groups.values():
+        batch = SystemBatch([problems[i].solver for i in idx], problems[idx[0]].nodes,
+                            [errors[i].values for i in idx], [problems[i].demos for i in idx])
+        for k, i in enumerate(idx):
+            errors[i].batch, errors[i].index = batch, k
+    starts: list[tuple[int, np.ndarray, float]] = []  # (model, grid minimiser, its error)
+    for i, (p, error) in enumerate(zip(problems, errors)):
         # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
         # result is never worse than the paper's "uniform" baseline either.
-        grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
-        if p.solver.n_nodes * p.solver.n_dims > EXACT_SEARCH_UNKNOWNS:
+        grid = np.vstack([simplex_grid(len(error.beta), resolution), error.beta / error.beta.sum()])
+        if i not in small:
             results[i] = _surrogate_search(error, grid, resolution, tolerance)
             continue
-        errors = error.many(grid)
-        best = int(np.argmin(errors))
-        exact.append((i, error, grid[best].copy(), float(errors[best])))
-    searches = [_pattern_steps(alpha, e, 0.5 / resolution, tolerance) for _, _, alpha, e in exact]
-    for (i, error, _, grid_error), (alpha, best_error) in zip(exact, _run_side_by_side(searches, [x[1] for x in exact])):
+        grid_errors = error.many(grid)
+        best = int(np.argmin(grid_errors))
+        starts.append((i, grid[best].copy(), float(grid_errors[best])))
+    searches = [_pattern_steps(alpha, e, 0.5 / resolution, tolerance) for _, alpha, e in starts]
+    for (i, _, grid_error), (alpha, best_error) in zip(starts, _run_side_by_side(searches,
+                                                                               [errors[i] for i, _, _ in starts])):
         results[i] = AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error,
-                                       n_evaluations=error.n_solved)
+                                       n_evaluations=errors[i].n_solved)
     return results  # type: ignore[return-value]
-
-
-#: Most numbers :meth:`_ExactError.many` holds at once (4 MB; as fast as one batch of the whole grid at
-#: 100 nodes, and the peak memory of a fit stays linear in T).
-MANY_FLOATS = 500_000
 
 
 class _ExactError:
@@ -208,14 +213,14 @@ class _ExactError:
 
     ``error(alpha, learn=f)`` (the long-demonstration path, on the solver's cached LAPACK
     factorisations) also hands a newly solved (N, T, n) reproduction to ``f``; :meth:`many` and
-    :func:`_solve_errors` (the exact search) solve by :func:`mccb.solvers.solve_systems`.
+    :func:`_solve_errors` (the exact search) solve by :class:`mccb.solvers.SystemBatch`.
     """
 
     def __init__(self, solver: EqualitySolver, beta: np.ndarray, demos: np.ndarray, nodes: np.ndarray) -> None:
         self.solver, self.beta, self.demos, self.nodes = solver, beta, demos, nodes
         self.values = demos[:, nodes, :]
-        # the demonstrations in the solutions' layout of solve_systems: row k * N + j, entry k of demonstration j
-        self.flat_demos = demos.reshape(demos.shape[0], -1).T.ravel()
+        self.batch: SystemBatch | None = None  # the exact search's systems (model ``index`` of the batch)
+        self.index = 0
         self._cache: dict[bytes, float] = {}
 
     @property
@@ -234,11 +239,8 @@ class _ExactError:
             if k not in seen:
                 seen.add(k)
                 new.append(i)
-        # in chunks of about MANY_FLOATS numbers (the solutions and their differences to the demonstrations)
-        chunk = max(BLOCK, MANY_FLOATS // (2 * len(self.flat_demos)) // BLOCK * BLOCK)
-        for c in range(0, len(new), chunk):
-            part = new[c:c + chunk]
-            _solve_errors([self] * len(part), alphas[part])
+        if new:  # (the batch keeps one block of systems at a time: its memory does not grow with their number)
+            _solve_errors([self] * len(new), alphas[new])
         return np.array([self._cache[k] for k in keys])
 
     def __call__(self, alpha: np.ndarray, learn: Callable[[np.ndarray], object] | None = None) -> float:
@@ -256,18 +258,29 @@ class _ExactError:
 
 
 def _solve_errors(errors: Sequence[_ExactError], alphas: np.ndarray) -> np.ndarray:
-    """The error of ``errors[g]`` at ``alphas[g]`` for each g, solved in one batch and cached.
+    """The error of ``errors[g]`` at ``alphas[g]`` for each g, solved in one batch per
+    :class:`~mccb.solvers.SystemBatch` and cached.
 
-    Each error is summed over its own row (pairwise, as numpy does along a contiguous axis), so
-    it does not depend on what else is in the batch.
+    Each error is summed in the compiled loop, in order of the entries, so it does not depend on
+    what else is in the batch.
     """
     alphas = np.asarray(alphas, dtype=float)
-    first = errors[0]
-    same = all(e is first for e in errors)
-    beta = first.beta if same else np.stack([e.beta for e in errors])
-    x, ok = solve_systems([e.solver for e in errors], alphas / beta, first.nodes, [e.values for e in errors])
-    target = first.flat_demos if same else np.stack([e.flat_demos for e in errors])
-    sse = np.where(ok, np.square(x.T - target).sum(axis=1), np.inf)
+    sse = np.empty(len(errors))
+    groups: dict[int, list[int]] = {}
+    for g, e in enumerate(errors):
+        if e.batch is None:
+            e.batch, e.index = SystemBatch([e.solver], e.nodes, [e.values], [e.demos]), 0
+        groups.setdefault(id(e.batch), []).append(g)
+    for idx in groups.values():
+        first = errors[idx[0]]
+        batch = first.batch
+        if all(errors[g] is first for g in idx):
+            owner, beta = np.full(len(idx), first.index, dtype=np.intp), first.beta
+        else:
+            owner = np.array([errors[g].index for g in idx], dtype=np.intp)
+            beta = np.stack([errors[g].beta for g in idx])
+        part, ok = batch.squared_errors(owner, alphas[idx] / beta)
+        sse[idx] = np.where(ok, part, np.inf)
     for e, a, v in zip(errors, alphas, sse):
         e._cache[a.tobytes()] = float(v)
     return sse

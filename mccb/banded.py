@@ -27,7 +27,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["BLOCK", "solve_weighted"]
+__all__ = ["BLOCK", "solve_weighted", "sse_weighted"]
 
 #: Systems processed together in the compiled loops: a block's band columns in use stay in cache.
 BLOCK = 32
@@ -133,17 +133,90 @@ def _factor_solve(a: np.ndarray, x: np.ndarray, width: int, good: np.ndarray) ->
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _solve_blocks(bands, parts, owner, weights, zero_rows, fixed, values, width, out, ok) -> None:
-    G = weights.shape[0]
-    for g0 in range(0, G, BLOCK):
-        m = min(BLOCK, G - g0)
-        a = np.empty((bands.shape[1], m))  # a block of systems, contiguous: its rows are vectorised loops
-        x = np.empty((parts.shape[1], m))
-        _assemble(bands, owner, weights, g0, a)
-        _assemble(parts, owner, weights, g0, x)
-        _reduce(a, x, width, zero_rows, fixed, values, owner, g0)
+def _factor_solve_one(a: np.ndarray, x: np.ndarray, width: int) -> bool:
+    """:func:`_factor_solve` for one system (a (N width,), x (N B,)): the same operations in the
+    same order, without the loops over systems that cost more than the arithmetic for one."""
+    N = a.shape[0] // width
+    n_rhs = x.shape[0] // N
+    kd = width - 1
+    good = True
+    for j in range(N):
+        d = j * width
+        if not a[d] > 0.0:
+            good = False
+        a[d] = np.sqrt(a[d])
+        t = 1.0 / a[d]
+        kn = min(kd, N - 1 - j)
+        for i in range(1, kn + 1):
+            a[d + i] *= t
+        for k in range(kn):
+            lk = -a[d + k + 1]
+            r = (j + 1 + k) * width - k
+            for i in range(k, kn):
+                a[r + i] += a[d + i + 1] * lk
+    for j in range(N):
+        d = j * width
+        kn = min(kd, N - 1 - j)
+        for b in range(n_rhs):
+            r = j * n_rhs + b
+            x[r] /= a[d]
+            xr = -x[r]
+            for i in range(1, kn + 1):
+                x[(j + i) * n_rhs + b] += xr * a[d + i]
+    for j in range(N - 1, -1, -1):
+        d = j * width
+        kn = min(kd, N - 1 - j)
+        for b in range(n_rhs):
+            t = 0.0
+            for i in range(1, kn + 1):
+                t += a[d + i] * x[(j + i) * n_rhs + b]
+            r = j * n_rhs + b
+            x[r] = (x[r] - t) / a[d]
+    return good
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _solve_block(bands, parts, owner, weights, zero_rows, fixed, values, width, g0, ok):
+    """Block g0's systems assembled, reduced, factorised and solved: returns their solutions."""
+    m = min(BLOCK, weights.shape[0] - g0)
+    a = np.empty((bands.shape[1], m))  # a block of systems, contiguous: its rows are vectorised loops
+    x = np.empty((parts.shape[1], m))
+    _assemble(bands, owner, weights, g0, a)
+    _assemble(parts, owner, weights, g0, x)
+    _reduce(a, x, width, zero_rows, fixed, values, owner, g0)
+    if m == 1:
+        a1, x1 = a[:, 0].copy(), x[:, 0].copy()
+        ok[g0] = _factor_solve_one(a1, x1, width)
+        x[:, 0] = x1
+    else:
         _factor_solve(a, x, width, ok[g0:g0 + m])
-        out[:, g0:g0 + m] = x
+    return x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _solve_blocks(bands, parts, owner, weights, zero_rows, fixed, values, width, out, ok) -> None:
+    for g0 in range(0, weights.shape[0], BLOCK):
+        x = _solve_block(bands, parts, owner, weights, zero_rows, fixed, values, width, g0, ok)
+        out[:, g0:g0 + x.shape[1]] = x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _sse_blocks(bands, parts, owner, weights, zero_rows, fixed, values, width, targets, sse, ok) -> None:
+    for g0 in range(0, weights.shape[0], BLOCK):
+        x = _solve_block(bands, parts, owner, weights, zero_rows, fixed, values, width, g0, ok)
+        for g in range(x.shape[1]):
+            t = targets[owner[g0 + g]]
+            acc = 0.0
+            for r in range(x.shape[0]):
+                acc += (x[r, g] - t[r]) ** 2
+            sse[g0 + g] = acc
+
+
+def _arguments(bands, parts, owner, weights, zero_rows, fixed, values, width) -> tuple:
+    return (np.ascontiguousarray(bands, dtype=float), np.ascontiguousarray(parts, dtype=float),
+            np.ascontiguousarray(owner, dtype=np.intp), np.ascontiguousarray(weights, dtype=float),
+            np.ascontiguousarray(zero_rows, dtype=np.intp), np.ascontiguousarray(fixed, dtype=np.intp),
+            np.ascontiguousarray(values, dtype=float), int(width))
 
 
 def solve_weighted(bands: np.ndarray, parts: np.ndarray, owner: np.ndarray, weights: np.ndarray,
@@ -178,10 +251,20 @@ def solve_weighted(bands: np.ndarray, parts: np.ndarray, owner: np.ndarray, weig
         (its solution is meaningless where not, as for LAPACK's ``info > 0``).
     """
     G = len(weights)
-    out = np.empty((parts.shape[1], G))
+    out = np.empty((np.shape(parts)[1], G))
     ok = np.empty(G, dtype=np.bool_)
-    _solve_blocks(np.ascontiguousarray(bands, dtype=float), np.ascontiguousarray(parts, dtype=float),
-                  np.ascontiguousarray(owner, dtype=np.intp), np.ascontiguousarray(weights, dtype=float),
-                  np.ascontiguousarray(zero_rows, dtype=np.intp), np.ascontiguousarray(fixed, dtype=np.intp),
-                  np.ascontiguousarray(values, dtype=float), int(width), out, ok)
+    _solve_blocks(*_arguments(bands, parts, owner, weights, zero_rows, fixed, values, width), out, ok)
     return out, ok
+
+
+def sse_weighted(bands: np.ndarray, parts: np.ndarray, owner: np.ndarray, weights: np.ndarray,
+                 zero_rows: np.ndarray, fixed: np.ndarray, values: np.ndarray, width: int,
+                 targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`solve_weighted`'s systems, but only each solution's squared distance to its model's
+    ``targets`` (S, T n B) row (summed in order of the rows): (G,) sums and (G,) ``ok``."""
+    G = len(weights)
+    sse = np.empty(G)
+    ok = np.empty(G, dtype=np.bool_)
+    _sse_blocks(*_arguments(bands, parts, owner, weights, zero_rows, fixed, values, width),
+                np.ascontiguousarray(targets, dtype=float), sse, ok)
+    return sse, ok

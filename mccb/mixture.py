@@ -98,10 +98,10 @@ def _precision(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.swapaxes(L_inv, -1, -2) @ L_inv, -2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(-1)
 
 
-def _monomials(samples: Sequence[np.ndarray], M: int) -> tuple[np.ndarray, np.ndarray]:
-    """(B, M, F) monomials (1, x_a, x_a x_b for a <= b) of each sample, zero on padding, and the (B, M) mask."""
+def _monomials(samples: Sequence[np.ndarray], M: int, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(B, M, F) monomials (1, x_a, x_a x_b for the pairs a <= b) of each sample, zero on padding,
+    and the (B, M) mask."""
     d = samples[0].shape[1]
-    a, b = np.triu_indices(d)
     phi = np.zeros((len(samples), M, 1 + d + len(a)))
     mask = np.zeros((len(samples), M))
     for i, s in enumerate(samples):
@@ -112,10 +112,10 @@ def _monomials(samples: Sequence[np.ndarray], M: int) -> tuple[np.ndarray, np.nd
     return phi, mask
 
 
-def _log_density_coefficients(w: np.ndarray, mu: np.ndarray, P: np.ndarray, log_det: np.ndarray) -> np.ndarray:
+def _log_density_coefficients(w: np.ndarray, mu: np.ndarray, P: np.ndarray, log_det: np.ndarray,
+                              a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(B, K, F) coefficients theta with log pi_k + log N(x; mu_k, inv(P_k)) = theta_k . phi(x)."""
     d = mu.shape[-1]
-    a, b = np.triu_indices(d)
     P_mu = (P @ mu[..., None])[..., 0]
     theta = np.empty((*w.shape, 1 + d + len(a)))
     theta[..., 0] = np.log(w) + 0.5 * (log_det - d * _LOG_2PI - (P_mu * mu).sum(-1))
@@ -139,11 +139,11 @@ def _e_step(phi_t: np.ndarray, mask: np.ndarray, counts: np.ndarray, theta: np.n
     return ll, e
 
 
-def _moments_m_step(resp: np.ndarray, phi: np.ndarray, d: int, reg_covar: float
+def _moments_m_step(resp: np.ndarray, phi: np.ndarray, reg_covar: float, a: np.ndarray, b: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The M-step of the module doc from the responsibilities' moments of the monomials."""
     S = resp @ phi  # (B, K, F): sum_i r_ik phi(x_i)
-    a, b = np.triu_indices(d)
+    d = int(a.max()) + 1
     nk = S[..., 0] + 10 * np.finfo(float).eps
     means = S[..., 1:1 + d] / nk[..., None]
     second = np.empty((*nk.shape, d, d))
@@ -199,7 +199,8 @@ def fit_mixtures(samples: Sequence[np.ndarray], weights_init: np.ndarray, means_
             or np.shape(means_init) != (B, K, d) or np.shape(precisions_init) != (B, K, d, d)):
         raise InvalidInputError("fit_mixtures: samples (M_b, d), weights (B, K), means (B, K, d) and "
                                 "precisions (B, K, d, d) must agree")
-    phi, mask = _monomials(samples, max(len(s) for s in samples))
+    a, b = np.triu_indices(d)  # the pairs of the second-order monomials
+    phi, mask = _monomials(samples, max(len(s) for s in samples), a, b)
     counts = mask.sum(-1)
     w = np.array(weights_init, dtype=float)
     mu = np.array(means_init, dtype=float)
@@ -214,18 +215,18 @@ def fit_mixtures(samples: Sequence[np.ndarray], weights_init: np.ndarray, means_
     # the active mixtures' monomials (and their transposes for the E-step), taken again only when one stops
     phi_a, phi_t, mask_a, counts_a = phi, np.ascontiguousarray(np.swapaxes(phi, 1, 2)), mask, counts
     for it in range(1, max_iter + 1):
-        a = active
-        ll, resp = _e_step(phi_t, mask_a, counts_a, _log_density_coefficients(w[a], mu[a], P[a], log_det[a]),
-                           negligible)
-        w[a], mu[a], cov[a] = _moments_m_step(resp, phi_a, d, reg_covar)
-        P[a], log_det[a] = _precision(cov[a])
-        change = ll - lower[a]
-        lower[a] = ll
-        n_iter[a] = it
+        act = active
+        ll, resp = _e_step(phi_t, mask_a, counts_a,
+                           _log_density_coefficients(w[act], mu[act], P[act], log_det[act], a, b), negligible)
+        w[act], mu[act], cov[act] = _moments_m_step(resp, phi_a, reg_covar, a, b)
+        P[act], log_det[act] = _precision(cov[act])
+        change = ll - lower[act]
+        lower[act] = ll
+        n_iter[act] = it
         done = np.abs(change) < tol
         if done.any():
-            converged[a[done]] = True
-            active = a[~done]
+            converged[act[done]] = True
+            active = act[~done]
             if len(active) == 0:
                 break
             phi_a, phi_t, mask_a, counts_a = phi_a[~done], phi_t[~done], mask_a[~done], counts_a[~done]

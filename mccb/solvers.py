@@ -37,12 +37,12 @@ import scipy.sparse as sp
 from scipy.linalg.lapack import dpbtrf as _pbtrf
 from scipy.linalg.lapack import dpbtrs as _pbtrs
 
-from mccb.banded import solve_weighted
+from mccb.banded import solve_weighted, sse_weighted
 from mccb.constraints import Bounds, PointConstraints
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError, SolverError
 from mccb.objective import CoordinateCost
 
-__all__ = ["EqualitySolver", "BoundedSolver", "SolveReport", "ConvexSolver", "lower_band", "solve_systems"]
+__all__ = ["EqualitySolver", "BoundedSolver", "SolveReport", "ConvexSolver", "lower_band", "SystemBatch"]
 
 
 def lower_band(H: sp.spmatrix, bandwidth: int) -> np.ndarray:
@@ -274,8 +274,8 @@ class EqualitySolver:
             False; X is meaningless there).
         """
         W = np.atleast_2d(np.asarray(weights, dtype=float))
-        flat, ok = solve_systems([self] * len(W), W, nodes, [values] * len(W))
         B = np.shape(values)[0]
+        flat, ok = SystemBatch([self], nodes, [values]).solve(np.zeros(len(W), dtype=np.intp), W)
         return flat.reshape(self.n_nodes, self.n_dims, B, len(W)).transpose(3, 2, 0, 1), ok
 
     def _fixed_band(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -309,42 +309,54 @@ class EqualitySolver:
         return self._rhs_cache[key]
 
 
-def solve_systems(solvers: Sequence[EqualitySolver], weights: np.ndarray, nodes: np.ndarray,
-                  values: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The reduced systems of many solvers and weights at once: problem g is ``solvers[g]`` at
-    ``weights[g]`` with the B sets of fixed positions ``values[g]`` (B, m, n) at ``nodes``.
+class SystemBatch:
+    """The reduced systems of eq. (12) of several models, for any weights: model s is
+    ``solvers[s]`` with the B sets of fixed positions ``values[s]`` (B, m, n) at ``nodes``
+    (and, for :meth:`squared_errors`, the B trajectories ``targets[s]`` (B, T, n) to compare with).
 
-    The solvers must share T, n and the band (the models of one default fit do); the same
-    solver may appear many times (an alpha search's grid), and its systems are then assembled
-    by one matrix product. Each problem's numbers are its own, whatever else is in the batch.
-
-    Returns:
-        ``(x, ok)``: (T n B, G) solutions, row ``k * B + b`` the k-th entry of problem g's b-th
-        trajectory (NaN or meaningless where ``ok`` is False), and (G,) whether each system
-        has a unique minimiser.
+    The solvers must share T, n and the band (the models of one default fit do). :meth:`solve`
+    assembles and solves any number of them at once (:func:`mccb.banded.solve_weighted`); each
+    system's numbers are its own, whatever else is solved with it.
     """
-    W = np.asarray(weights, dtype=float)
-    nodes = np.asarray(nodes, dtype=np.intp)
-    first = solvers[0]
-    G, width, N = len(W), first.bandwidth + 1, first.n_nodes * first.n_dims
-    if any((s.n_nodes, s.n_dims, s.bandwidth) != (first.n_nodes, first.n_dims, first.bandwidth) for s in solvers):
-        raise InvalidInputError("solve_systems: the solvers must share the number of nodes, dimensions and band")
-    values = [np.asarray(v, dtype=float) for v in values]
-    B = values[0].shape[0]
-    owner = np.empty(G, dtype=np.intp)  # the model (solver and values) of each problem
-    index: dict[tuple[int, int], int] = {}
-    firsts: list[int] = []  # each model's first problem
-    for g, (s, v) in enumerate(zip(solvers, values)):
-        key = (id(s), id(v))
-        if key not in index:
-            index[key] = len(firsts)
-            firsts.append(g)
-        owner[g] = index[key]
-    bands = np.stack([solvers[g]._bands_t for g in firsts])
-    parts = np.stack([solvers[g]._fixed_rhs(nodes, values[g]) for g in firsts])
-    fixed_idx, zero_rows = first._fixed_band(nodes)
-    fixed_values = np.stack([values[g].reshape(B, -1).T for g in firsts])  # (S, k, B)
-    return solve_weighted(bands, parts, owner, W, zero_rows, fixed_idx, fixed_values, width)
+
+    def __init__(self, solvers: Sequence[EqualitySolver], nodes: np.ndarray, values: Sequence[np.ndarray],
+                 targets: Sequence[np.ndarray] | None = None) -> None:
+        first = solvers[0]
+        if any((s.n_nodes, s.n_dims, s.bandwidth) != (first.n_nodes, first.n_dims, first.bandwidth)
+               for s in solvers):
+            raise InvalidInputError("SystemBatch: the solvers must share the number of nodes, dimensions and band")
+        values = [np.asarray(v, dtype=float) for v in values]
+        if len({v.shape for v in values}) != 1:
+            raise InvalidInputError("SystemBatch: every model needs the same number of fixed positions")
+        self.nodes = np.asarray(nodes, dtype=np.intp)
+        self.n_nodes, self.n_dims, self.width = first.n_nodes, first.n_dims, first.bandwidth + 1
+        self.n_sets = values[0].shape[0]
+        self._bands = np.stack([s._bands_t for s in solvers])  # (S, T n width, C)
+        self._parts = np.stack([s._fixed_rhs(self.nodes, v) for s, v in zip(solvers, values)])  # (S, T n B, C)
+        self._fixed, self._zero_rows = first._fixed_band(self.nodes)
+        self._values = np.stack([v.reshape(self.n_sets, -1).T for v in values])  # (S, k, B)
+        # the targets in the solutions' layout: row k * B + b, entry k of trajectory b
+        self._targets = None if targets is None else np.stack(
+            [np.asarray(X, dtype=float).reshape(self.n_sets, -1).T.ravel() for X in targets])
+
+    def solve(self, owner: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Solve system g: model ``owner[g]`` at ``weights[g]`` (C,), for each g.
+
+        Returns:
+            ``(x, ok)``: (T n B, G) solutions, row ``k * B + b`` the k-th entry of the b-th
+            trajectory (meaningless where ``ok`` is False), and (G,) whether each system has a
+            unique minimiser.
+        """
+        return solve_weighted(self._bands, self._parts, owner, weights, self._zero_rows, self._fixed,
+                              self._values, self.width)
+
+    def squared_errors(self, owner: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve`'s systems, but only the squared distance of each solution (its B
+        trajectories) to its model's ``targets``: (G,) sums and (G,) ``ok``."""
+        if self._targets is None:
+            raise InvalidInputError("SystemBatch.squared_errors needs the targets (SystemBatch(..., targets=...))")
+        return sse_weighted(self._bands, self._parts, owner, weights, self._zero_rows, self._fixed,
+                            self._values, self.width, self._targets)
 
 
 class ConvexSolver:
