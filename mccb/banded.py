@@ -37,12 +37,28 @@ BLOCK = 32
 def _assemble(stack: np.ndarray, owner: np.ndarray, weights: np.ndarray, g0: int, out: np.ndarray) -> None:
     """out[r, g] = sum_c stack[owner[g0 + g], r, c] weights[g0 + g, c], the terms added in order of c."""
     C = weights.shape[1]
-    for r in range(out.shape[0]):
-        for g in range(out.shape[1]):
-            s = owner[g0 + g]
-            acc = stack[s, r, 0] * weights[g0 + g, 0]
+    m = out.shape[1]
+    w = np.ascontiguousarray(weights[g0:g0 + m].T)  # (C, m)
+    shared = True
+    for g in range(1, m):
+        shared = shared and owner[g0 + g] == owner[g0]
+    if shared:  # one model's systems (a grid): each band entry is read once, the weights vectorised
+        s = owner[g0]
+        for r in range(out.shape[0]):
+            b = stack[s, r, 0]
+            for g in range(m):
+                out[r, g] = b * w[0, g]
             for c in range(1, C):
-                acc += stack[s, r, c] * weights[g0 + g, c]
+                b = stack[s, r, c]
+                for g in range(m):
+                    out[r, g] += b * w[c, g]
+        return
+    for r in range(out.shape[0]):
+        for g in range(m):
+            s = owner[g0 + g]
+            acc = stack[s, r, 0] * w[0, g]
+            for c in range(1, C):
+                acc += stack[s, r, c] * w[c, g]
             out[r, g] = acc
 
 

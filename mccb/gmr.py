@@ -165,6 +165,16 @@ class GaussianMixtureRegression:
         edges = np.quantile(Zs[:, 0], np.linspace(0.0, 1.0, K + 1))
         labels = np.clip(np.searchsorted(edges, Zs[:, 0], side="right") - 1, 0, K - 1)
         d = Zs.shape[1]
+        counts = np.bincount(labels, minlength=K)
+        ridge = np.eye(d) * max(self.reg_covar, 1e-3)
+        if counts.min() >= 2:  # every bin's mean and sample covariance at once
+            order = np.argsort(labels, kind="stable")
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            means = np.add.reduceat(Zs[order], starts) / counts[:, None]
+            diff = Zs - means[labels]
+            cov = np.add.reduceat((diff[:, :, None] * diff[:, None, :])[order], starts) / (counts - 1)[:, None, None]
+            return {"means_init": means, "precisions_init": np.linalg.inv(cov + ridge),
+                    "weights_init": counts / counts.sum()}
         means = np.empty((K, d))
         precisions = np.empty((K, d, d))
         weights = np.empty(K)
@@ -173,7 +183,7 @@ class GaussianMixtureRegression:
             if len(members) < 2:  # fall back to the neighbourhood of the bin centre
                 members = Zs[np.argsort(np.abs(Zs[:, 0] - 0.5 * (edges[k] + edges[k + 1])))[: max(2, d + 1)]]
             means[k] = members.mean(axis=0)
-            cov = np.cov(members, rowvar=False).reshape(d, d) + np.eye(d) * max(self.reg_covar, 1e-3)
+            cov = np.cov(members, rowvar=False).reshape(d, d) + ridge
             precisions[k] = np.linalg.inv(cov)
             weights[k] = len(members)
         return {"means_init": means, "precisions_init": precisions, "weights_init": weights / weights.sum()}
