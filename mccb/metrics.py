@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.distance import cdist
@@ -583,5 +584,27 @@ def frechet(X: ArrayLike, Y: ArrayLike) -> float:
         columns and at least one sample each.
     """
     Xa, Ya = _check_pair(X, Y, metric="frechet")
-    C = cdist(Xa, Ya, metric="euclidean")
-    return float(_accumulate(C, np.maximum)[-1, -1])
+    return float(_frechet_recursion(cdist(Xa, Ya, metric="euclidean")))
+
+
+@numba.njit(cache=True)
+def _frechet_recursion(C: FloatArray) -> float:
+    """F(T_X - 1, T_Y - 1) of :func:`frechet`'s recursion on the distances C, row by row.
+
+    Only max and min: the same number as the anti-diagonal :func:`_accumulate` (C, np.maximum),
+    bit for bit, in a compiled loop (an evaluation computes it for every demonstration and
+    method; the vectorised anti-diagonals cost 4 ms at 100 x 100, half a LASA shape's scoring).
+    """
+    n, m = C.shape
+    row = np.empty(m)
+    row[0] = C[0, 0]
+    for j in range(1, m):
+        row[j] = max(C[0, j], row[j - 1])
+    for i in range(1, n):
+        diagonal = row[0]
+        row[0] = max(C[i, 0], row[0])
+        for j in range(1, m):
+            up = row[j]
+            row[j] = max(C[i, j], min(up, row[j - 1], diagonal))
+            diagonal = up
+    return row[m - 1]
