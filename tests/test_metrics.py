@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 import similaritymeasures  # the test extra
+from scipy.spatial.distance import cdist
 
 from mccb.exceptions import InvalidInputError
-from mccb.metrics import dtw_path, dtwd, frechet, sea, sse
+from mccb.metrics import _accumulate, dtw_path, dtwd, frechet, sea, sse
 
 
 ALL_METRICS = [sse, sea, dtwd, frechet, lambda X, Y: dtw_path(X, Y)[1]]
@@ -219,6 +220,13 @@ class TestCrossChecks:
         rng = np.random.default_rng(100 + seed)
         X, Y = random_walk(rng, 50, 2 + seed % 2), random_walk(rng, 70 - 5 * seed, 2 + seed % 2)
         assert frechet(X, Y) == pytest.approx(similaritymeasures.frechet_dist(X, Y), rel=1e-12)
+
+    @pytest.mark.parametrize("shape", [(1, 1), (1, 6), (6, 1), (50, 70), (100, 100)])
+    def test_frechet_is_the_recursions_value_exactly(self, shape: tuple[int, int]) -> None:
+        """Only max and min: the compiled row-by-row loop and the anti-diagonal table agree to the bit."""
+        rng = np.random.default_rng(sum(shape))
+        X, Y = random_walk(rng, shape[0], 3), random_walk(rng, shape[1], 3)
+        assert frechet(X, Y) == _accumulate(cdist(X, Y), np.maximum)[-1, -1]
 
     def test_sse_matches_similaritymeasures_mse(self) -> None:
         # similaritymeasures.mse averages over all T * n squared coordinate errors
