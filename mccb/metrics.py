@@ -499,7 +499,7 @@ def dtw_path(X: ArrayLike, Y: ArrayLike) -> tuple[IntArray, float]:
         so ``max(T_X, T_Y) <= L <= T_X + T_Y - 1``.  ``X[path[:, 0]]`` and
         ``Y[path[:, 1]]`` are the two trajectories aligned in time.
     distance : float
-        The DTW distance, equal to ``dtwd(X, Y)`` and to
+        The DTW distance, equal to ``dtwd(X, Y)`` (to rounding) and to
         ``sum(norm(X[path[:, 0]] - Y[path[:, 1]], axis=1))``.
 
     Raises
@@ -545,8 +545,28 @@ def dtwd(X: ArrayLike, Y: ArrayLike) -> float:
         columns and at least one sample each.
     """
     Xa, Ya = _check_pair(X, Y, metric="dtw")
-    dist, _ = _windowed_dtw(Xa, Ya[None], *_full_window(len(Xa), len(Ya)), want_path=False)
-    return float(dist[0])
+    return float(_dtw_recursion(cdist(Xa, Ya, metric="euclidean")))
+
+
+@numba.njit(cache=True)
+def _dtw_recursion(C: FloatArray) -> float:
+    """D(T_X - 1, T_Y - 1) of the DTW recursion :math:`D_{ij} = c_{ij} + \\min(D_{i-1,j}, D_{i,j-1},
+    D_{i-1,j-1})` on the local costs C, row by row in a compiled loop (an evaluation scores every
+    demonstration of every method: 2.8 ms at 100 x 100 vectorised by rows, a few tens of us so).
+    The same value as :func:`dtw_path`'s to rounding (the sums run in a different order)."""
+    n, m = C.shape
+    row = np.empty(m)
+    row[0] = C[0, 0]
+    for j in range(1, m):
+        row[j] = C[0, j] + row[j - 1]
+    for i in range(1, n):
+        diagonal = row[0]
+        row[0] = C[i, 0] + row[0]
+        for j in range(1, m):
+            up = row[j]
+            row[j] = C[i, j] + min(up, row[j - 1], diagonal)
+            diagonal = up
+    return row[m - 1]
 
 
 def frechet(X: ArrayLike, Y: ArrayLike) -> float:

@@ -228,6 +228,13 @@ class TestCrossChecks:
         X, Y = random_walk(rng, shape[0], 3), random_walk(rng, shape[1], 3)
         assert frechet(X, Y) == _accumulate(cdist(X, Y), np.maximum)[-1, -1]
 
+    @pytest.mark.parametrize("shape", [(1, 1), (1, 6), (6, 1), (50, 70), (100, 100)])
+    def test_dtwd_is_the_recursions_value_exactly(self, shape: tuple[int, int]) -> None:
+        """The compiled row-by-row loop adds the same terms in the same order as the anti-diagonal table."""
+        rng = np.random.default_rng(3 + sum(shape))
+        X, Y = random_walk(rng, shape[0], 3), random_walk(rng, shape[1], 3)
+        assert dtwd(X, Y) == _accumulate(cdist(X, Y), np.add)[-1, -1]
+
     def test_sse_matches_similaritymeasures_mse(self) -> None:
         # similaritymeasures.mse averages over all T * n squared coordinate errors
         rng = np.random.default_rng(3)
