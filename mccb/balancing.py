@@ -19,10 +19,13 @@ simplex (step ``1 / resolution``) and the alpha of uniform weights
 (:math:`\\alpha \\propto \\beta`), then refines the best grid point by a
 pattern search along the simplex edge directions :math:`e_i - e_k` with a
 halving step. The result is never worse than the best grid point. Each
-evaluation shares one banded factorisation across all demonstrations
-(:class:`mccb.solvers.EqualitySolver`), so a few hundred evaluations take
-well under a second at the paper's 100 nodes. A point the pattern search
-revisits (its reverse step, a clipped step) is not solved again.
+evaluation is one banded system with a right-hand side per demonstration; the
+grid's are assembled and solved side by side (:class:`mccb.solvers.SystemBatch`,
+:mod:`mccb.banded`), as are the pattern-search steps of many models searched at
+once (:func:`search_alphas`, the default fit's leave-one-out models): at the
+paper's 100 nodes a model's search of about 300 evaluations takes a few
+milliseconds. A point the pattern search revisits (its reverse step, a clipped
+step) is not solved again.
 
 Long demonstrations (more than :data:`EXACT_SEARCH_UNKNOWNS` unknowns ``T n``):
 a few hundred banded solves of 30,000 unknowns take seconds, so the same

@@ -18,7 +18,9 @@ situation asks about. The leave-one-out models are the ensemble's members
 the ensemble does not need, only the other candidates' (|K| N + 1 fits in all).
 Each member is fitted from scratch, exactly as ``MCCB(n_components=K,
 weights="paper")`` on the other N - 1: nothing it starts from has seen the
-demonstration it is scored on. (Starting the members' EM and alpha search from
+demonstration it is scored on. (All |K| N are fitted together,
+:meth:`mccb.MCCB.fit_together`: their EM in batches and their alpha searches
+side by side, to the same numbers as one fit each.) (Starting the members' EM and alpha search from
 the model of all N demonstrations made the fit 30 % faster but leaked the held-out
 demonstration into the choice, which then favoured larger K; not adopted.)
 

@@ -26,7 +26,7 @@ costs of eqs. (14)-(16) always exist.
 
 The mixture is fitted by EM (:mod:`mccb.mixture`: scikit-learn's
 :class:`~sklearn.mixture.GaussianMixture` iteration, batched over the coordinates
-of a model, checked against scikit-learn in the tests) on standardised data (each
+and models of a fit, checked against scikit-learn in the tests) on standardised data (each
 column centred and scaled to unit variance, mapped back exactly afterwards), so
 that time indices and metre-scale positions are on a par. It is initialised by
 splitting time into K equal bins (the usual choice in programming by

@@ -264,7 +264,8 @@ class MCCB(BaseEstimator):
             executor: An :class:`mccb.parallel.Executor` (e.g. ``LocalExecutor()``, a
                 process pool on every core) to fit the leave-one-out models of the
                 ensemble and of ``n_components="auto"`` on, one task each; the fitted
-                model is the same as without it (None: all in this process).
+                model is the same as without it (None: all in this process, fitted
+                together by :meth:`fit_together`).
 
         Returns:
             self

@@ -41,24 +41,30 @@ def run_evaluation(code: Path, out: Path, rail_dir: str | None) -> float:
 
 
 def table_difference(a: Path, b: Path) -> str:
-    """'identical', or the largest relative difference between the numbers of two CSV files."""
+    """'identical', or per metric (a column named ``metric``, else the whole table) the largest
+    relative difference between the numbers of two CSV files (the constraint error, a few ulps of
+    the positions, as an absolute difference)."""
     if a.read_bytes() == b.read_bytes():
         return "identical"
-    rows_a, rows_b = list(csv.reader(a.open())), list(csv.reader(b.open()))
+    rows_a, rows_b = list(csv.DictReader(a.open())), list(csv.DictReader(b.open()))
     if len(rows_a) != len(rows_b):
         return f"{len(rows_a)} rows against {len(rows_b)}"
-    worst, text = 0.0, 0
+    worst: dict[str, float] = {}
     for ra, rb in zip(rows_a, rows_b):
-        for x, y in zip(ra, rb):
+        metric = ra.get("metric", "all")
+        for key, x in ra.items():
+            y = rb[key]
             if x == y:
+                worst.setdefault(metric, 0.0)
                 continue
             try:
                 fx, fy = float(x), float(y)
             except ValueError:
-                text += 1
-                continue
-            worst = max(worst, abs(fx - fy) / max(abs(fy), 1e-300))
-    return f"largest relative difference {worst:.1e}" + (f", {text} other cells differ" if text else "")
+                return f"row {ra} against {rb}"
+            scale = 1.0 if metric == "constraint_error" else max(abs(fx), abs(fy))
+            worst[metric] = max(worst.get(metric, 0.0), abs(fx - fy) / scale)
+    return "; ".join(f"{m} {'absolute' if m == 'constraint_error' else 'relative'} {v:.1e}"
+                     for m, v in worst.items())
 
 
 def main() -> int:
