@@ -50,6 +50,7 @@ search, with the fixed step.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations, product
 from typing import Callable, Generator, Sequence
 
@@ -108,6 +109,11 @@ def simplex_grid(n_coords: int, resolution: int) -> np.ndarray:
 
     There are :math:`\\binom{r + C - 1}{C - 1}` of them (231 for C = 3, r = 20).
     """
+    return _simplex_grid(int(n_coords), int(resolution)).copy()
+
+
+@lru_cache(maxsize=8)
+def _simplex_grid(n_coords: int, resolution: int) -> np.ndarray:
     points = [p for p in product(range(resolution + 1), repeat=n_coords - 1) if sum(p) <= resolution]
     grid = np.array([list(p) + [resolution - sum(p)] for p in points], dtype=float)
     return grid / resolution
@@ -188,10 +194,11 @@ def search_alphas(problems: Sequence[AlphaProblem], resolution: int = 20,
         key = (np.asarray(p.nodes).tobytes(), p.demos.shape, p.solver.bandwidth)
         groups.setdefault(key, []).append(i)
     for idx in groups.values():
-        batch = SystemBatch([problems[i].solver for i in idx], problems[idx[0]].nodes,
-                            [errors[i].values for i in idx], [problems[i].demos for i in idx])
+        shared = _SharedSystems(SystemBatch([problems[i].solver for i in idx], problems[idx[0]].nodes,
+                                            [errors[i].values for i in idx], [problems[i].demos for i in idx]),
+                                np.stack([errors[i].beta for i in idx]))
         for k, i in enumerate(idx):
-            errors[i].batch, errors[i].index = batch, k
+            errors[i].systems, errors[i].index = shared, k
     starts: list[tuple[int, np.ndarray, float]] = []  # (model, grid minimiser, its error)
     for i, (p, error) in enumerate(zip(problems, errors)):
         # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
@@ -211,6 +218,14 @@ def search_alphas(problems: Sequence[AlphaProblem], resolution: int = 20,
     return results  # type: ignore[return-value]
 
 
+@dataclass(frozen=True)
+class _SharedSystems:
+    """The systems of models whose exact searches run together, and their betas by index."""
+
+    batch: SystemBatch
+    betas: np.ndarray
+
+
 class _ExactError:
     """The demonstrations' total reproduction SSE at alpha (eq. 19), each alpha solved once.
 
@@ -222,7 +237,7 @@ class _ExactError:
     def __init__(self, solver: EqualitySolver, beta: np.ndarray, demos: np.ndarray, nodes: np.ndarray) -> None:
         self.solver, self.beta, self.demos, self.nodes = solver, beta, demos, nodes
         self.values = demos[:, nodes, :]
-        self.batch: SystemBatch | None = None  # the exact search's systems (model ``index`` of the batch)
+        self.systems: _SharedSystems | None = None  # the exact search's systems (model ``index`` of them)
         self.index = 0
         self._cache: dict[bytes, float] = {}
 
@@ -271,18 +286,19 @@ def _solve_errors(errors: Sequence[_ExactError], alphas: np.ndarray) -> np.ndarr
     sse = np.empty(len(errors))
     groups: dict[int, list[int]] = {}
     for g, e in enumerate(errors):
-        if e.batch is None:
-            e.batch, e.index = SystemBatch([e.solver], e.nodes, [e.values], [e.demos]), 0
-        groups.setdefault(id(e.batch), []).append(g)
+        if e.systems is None:
+            e.systems = _SharedSystems(SystemBatch([e.solver], e.nodes, [e.values], [e.demos]), e.beta[None])
+            e.index = 0
+        groups.setdefault(id(e.systems), []).append(g)
     for idx in groups.values():
         first = errors[idx[0]]
-        batch = first.batch
+        shared = first.systems
         if all(errors[g] is first for g in idx):
             owner, beta = np.full(len(idx), first.index, dtype=np.intp), first.beta
         else:
             owner = np.array([errors[g].index for g in idx], dtype=np.intp)
-            beta = np.stack([errors[g].beta for g in idx])
-        part, ok = batch.squared_errors(owner, alphas[idx] / beta)
+            beta = shared.betas[owner]
+        part, ok = shared.batch.squared_errors(owner, alphas[idx] / beta)
         sse[idx] = np.where(ok, part, np.inf)
     for e, a, v in zip(errors, alphas, sse):
         e._cache[a.tobytes()] = float(v)
@@ -299,12 +315,14 @@ def _run_side_by_side(searches: Sequence[Generator[np.ndarray, float, tuple[np.n
     for i, search in enumerate(searches):
         pending[i] = next(search)
     while pending:
-        new = [i for i, a in pending.items() if errors[i].known(a) is None]
+        values = {i: errors[i].known(a) for i, a in pending.items()}
+        new = [i for i, v in values.items() if v is None]
         if new:
-            _solve_errors([errors[i] for i in new], np.stack([pending[i] for i in new]))
+            for i, v in zip(new, _solve_errors([errors[i] for i in new], np.stack([pending[i] for i in new]))):
+                values[i] = float(v)
         for i in list(pending):
             try:
-                pending[i] = searches[i].send(errors[i].known(pending[i]))
+                pending[i] = searches[i].send(values[i])
             except StopIteration as stop:
                 results[i] = stop.value
                 del pending[i]
@@ -483,7 +501,7 @@ def _pattern_steps(
         improved = False
         for d in directions:
             y = x + step * d
-            if np.any(y < -1e-15):
+            if y.min() < -1e-15:
                 y = np.clip(y, 0.0, None)
                 y /= y.sum()
             fy = yield y

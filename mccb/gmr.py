@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.special import logsumexp
 
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.mixture import MixtureFit, fit_mixtures, m_step
@@ -201,7 +200,8 @@ class GaussianMixtureRegression:
 
         diff = t[:, None] - mu_t[None, :]  # (Q, K)
         log_p = np.log(self.priors_)[None, :] - 0.5 * (np.log(2 * np.pi * var_t)[None, :] + diff**2 / var_t[None, :])
-        h = np.exp(log_p - logsumexp(log_p, axis=1, keepdims=True))  # (Q, K)
+        top = log_p.max(axis=1, keepdims=True)
+        h = np.exp(log_p - (np.log(np.exp(log_p - top).sum(axis=1, keepdims=True)) + top))  # (Q, K), log-sum-exp
 
         gain = cov_yt / var_t[:, None]  # (K, n) = Sigma_yt Sigma_t^-1
         cond_means = mu_y[None, :, :] + diff[:, :, None] * gain[None, :, :]  # (Q, K, n)
