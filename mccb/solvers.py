@@ -17,7 +17,12 @@ side by :math:`d\\,x^*`. The matrix keeps the band of H (half bandwidth
 :math:`2n - 1` for the tangent, :math:`3n - 1` with the Laplacian) and stays
 symmetric positive definite whenever the problem has a unique solution, so a
 banded Cholesky (LAPACK ``pbsv``) solves it in :math:`O(T n^3)`: linear in T.
-Many right-hand sides (one per demonstration) share one factorisation.
+Many right-hand sides (one per demonstration) share one factorisation. The
+alpha search solves thousands of such systems for different weights
+(:class:`SystemBatch`): they are assembled and solved side by side by
+:mod:`mccb.banded` (LAPACK's arithmetic, compiled, the systems the vectorised
+axis), since one LAPACK call per system costs more in call overhead than in
+arithmetic at these bandwidths.
 
 **With inequalities** (:class:`BoundedSolver`): a primal-dual interior-point
 method whose Newton systems keep the same band, so each iteration is one

@@ -81,7 +81,8 @@ class Attributed:
     """Seconds spent in named functions of :mod:`mccb.model` while the block runs (wrapped in place).
 
     ``fit_subsets`` as :mod:`mccb.model` calls it directly is the choice of K (its |K| N fits);
-    ``encode`` is every model's encoding (the GMMs' EM, GMR at every row, the cost terms).
+    ``encode_many`` is every model's encoding (the GMMs' EM, GMR at every row, the cost terms); its
+    count is the encodings, one per set of demonstrations it is given.
     """
 
     def __init__(self, *names: str) -> None:
@@ -96,7 +97,7 @@ class Attributed:
                     return _fn(*args, **kwargs)
                 finally:
                     self.seconds[_n] += time.perf_counter() - t0
-                    self.calls[_n] += 1
+                    self.calls[_n] += len(args[0]) if _n == "encode_many" else 1
             setattr(mccb.model, n, timed_call)
         return self
 
@@ -170,13 +171,13 @@ def main() -> int:
         t_fit, model = timed(fit, max(1, rep // 2), (T, "fit"))
         m_fit = peak_memory(fit)
         fit_ens = lambda: mccb.MCCB(weights="auto", random_state=0).fit(D, via_nodes=via_nodes)  # noqa: E731
-        with Attributed("fit_subsets", "encode") as parts:
+        with Attributed("fit_subsets", "encode_many") as parts:
             t_ens, ens = timed(fit_ens, 1, (T, "fit_ensemble"))
         n_choice = len(ens.component_search_.candidates) * len(D)
         notes.append(f"T={T}: the default's fit {t_ens:.3f} s: its choice of K ({n_choice} fits "
-                     f"on at most 100 nodes) {parts.seconds['fit_subsets']:.3f} s; its {parts.calls['encode']} "
-                     f"encodings alone (EM, GMR; no alpha search) {parts.seconds['encode']:.3f} s")
-        ens_parts[T] = (parts.seconds["fit_subsets"], parts.seconds["encode"], parts.calls["encode"])
+                     f"on at most 100 nodes) {parts.seconds['fit_subsets']:.3f} s; its {parts.calls['encode_many']} "
+                     f"encodings alone (EM, GMR; no alpha search) {parts.seconds['encode_many']:.3f} s")
+        ens_parts[T] = (parts.seconds["fit_subsets"], parts.seconds["encode_many"], parts.calls["encode_many"])
         if T == 10000:
             with LocalExecutor(2) as pool:
                 t_pool, _ = timed(lambda: mccb.MCCB(weights="auto", random_state=0).fit(
