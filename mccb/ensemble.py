@@ -45,10 +45,13 @@ demonstrations (members of 5 and 6), and members of two or three demonstrations
 estimate their GMMs' spread from too few samples (with 3 pressing demonstrations
 from ``mccb sim demonstrate``, the ensemble failed a new scene the paper's model
 passed). Fitting costs |K| N + 1 paper fits (31 for six demonstrations and the five
-candidate sizes: 2.51 s at 100 nodes, 1.60 s on two cores with
-``fit(..., executor=LocalExecutor(2))``, by ``scripts/bench_core.py``; 1.72 s to 2.98 s on one
-core as the machine's speed drifted between sessions); at a fixed ``n_components`` it costs
-N + 1 (0.48 s).
+candidate sizes), the |K| N fitted together (:meth:`mccb.MCCB.fit_together`: their GMMs' EM in
+batches, their alpha searches side by side, to the same numbers as one fit each): on RAIL
+picking at 100 nodes 0.68 s against 2.71 s for the earlier one-fit-after-the-other code
+(``scripts/bench_core.py --reference``, interleaved fresh processes, load 1.5 to 4.8; pressing
+1.05 s against 5.32 s, pushing 1.67 s against 7.66 s in the same run, as the load rose). With
+``fit(..., executor=LocalExecutor(2))`` each model is one task, fitted alone: 0.78 s, no faster
+than in one process. At a fixed ``n_components`` it costs N + 1 (0.15 s).
 """
 
 from __future__ import annotations
