@@ -19,10 +19,13 @@ simplex (step ``1 / resolution``) and the alpha of uniform weights
 (:math:`\\alpha \\propto \\beta`), then refines the best grid point by a
 pattern search along the simplex edge directions :math:`e_i - e_k` with a
 halving step. The result is never worse than the best grid point. Each
-evaluation shares one banded factorisation across all demonstrations
-(:class:`mccb.solvers.EqualitySolver`), so a few hundred evaluations take
-well under a second at the paper's 100 nodes. A point the pattern search
-revisits (its reverse step, a clipped step) is not solved again.
+evaluation is one banded system with a right-hand side per demonstration; the
+grid's are assembled and solved side by side (:class:`mccb.solvers.SystemBatch`,
+:mod:`mccb.banded`), as are the pattern-search steps of many models searched at
+once (:func:`search_alphas`, the default fit's leave-one-out models): at the
+paper's 100 nodes a model's search of about 300 evaluations takes a few
+milliseconds. A point the pattern search revisits (its reverse step, a clipped
+step) is not solved again.
 
 Long demonstrations (more than :data:`EXACT_SEARCH_UNKNOWNS` unknowns ``T n``):
 a few hundred banded solves of 30,000 unknowns take seconds, so the same
@@ -47,20 +50,23 @@ search, with the fixed step.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations, product
-from typing import Callable, Sequence
+from typing import Callable, Generator, Sequence
 
 import numpy as np
 
 from mccb.exceptions import InfeasibleProblemError, InvalidInputError
 from mccb.objective import CoordinateCost
-from mccb.solvers import EqualitySolver
+from mccb.solvers import EqualitySolver, SystemBatch
 from mccb.surrogate import ReducedSSE
 
 __all__ = [
     "scaling_factors",
     "simplex_grid",
     "search_alpha",
+    "search_alphas",
+    "AlphaProblem",
     "AlphaSearchResult",
     "BalanceProblem",
     "BALANCES",
@@ -103,6 +109,11 @@ def simplex_grid(n_coords: int, resolution: int) -> np.ndarray:
 
     There are :math:`\\binom{r + C - 1}{C - 1}` of them (231 for C = 3, r = 20).
     """
+    return _simplex_grid(int(n_coords), int(resolution)).copy()
+
+
+@lru_cache(maxsize=8)
+def _simplex_grid(n_coords: int, resolution: int) -> np.ndarray:
     points = [p for p in product(range(resolution + 1), repeat=n_coords - 1) if sum(p) <= resolution]
     grid = np.array([list(p) + [resolution - sum(p)] for p in points], dtype=float)
     return grid / resolution
@@ -151,60 +162,103 @@ def search_alpha(
         resolution: Grid step is ``1 / resolution``.
         tolerance: Smallest pattern-search step.
     """
-    beta = np.asarray(beta, dtype=float)
-    error = _ExactError(solver, beta, demos, nodes)
-    # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
-    # result is never worse than the paper's "uniform" baseline either.
-    grid = np.vstack([simplex_grid(len(beta), resolution), beta / beta.sum()])
-    if solver.n_nodes * solver.n_dims > EXACT_SEARCH_UNKNOWNS:
-        return _surrogate_search(error, grid, resolution, tolerance)
-    errors = error.many(grid)
-    best = int(np.argmin(errors))
-    alpha, best_error = grid[best].copy(), float(errors[best])
-    grid_error = best_error
-    alpha, best_error = _pattern_search(error, alpha, best_error, 0.5 / resolution, tolerance)
-    return AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error, n_evaluations=error.n_solved)
+    return search_alphas([AlphaProblem(solver, beta, demos, nodes)], resolution, tolerance)[0]
 
 
-#: Most numbers :meth:`_ExactError.many` holds at once (4 MB; as fast as one batch of the whole grid at
-#: 100 nodes, and the peak memory of a fit stays linear in T).
-MANY_FLOATS = 500_000
+@dataclass(frozen=True)
+class AlphaProblem:
+    """One model's alpha search (:func:`search_alphas`): the arguments of :func:`search_alpha`."""
+
+    solver: EqualitySolver
+    beta: np.ndarray
+    demos: np.ndarray
+    nodes: np.ndarray
+
+
+def search_alphas(problems: Sequence[AlphaProblem], resolution: int = 20,
+                  tolerance: float = 1e-4) -> list[AlphaSearchResult]:
+    """:func:`search_alpha` for many models at once (the default fit's leave-one-out models).
+
+    Each model's search is exactly its own (the same points evaluated in the same order, to the
+    same numbers); the exact searches only share their banded solves: each grid is solved in one
+    batch, and the pattern searches advance side by side, the next point of each solved together
+    (:class:`mccb.solvers.SystemBatch`). Long demonstrations (more than
+    :data:`EXACT_SEARCH_UNKNOWNS` unknowns) take the surrogate path, one model at a time.
+    """
+    results: list[AlphaSearchResult | None] = [None] * len(problems)
+    errors = [_ExactError(p.solver, np.asarray(p.beta, dtype=float), p.demos, p.nodes) for p in problems]
+    small = [i for i, p in enumerate(problems) if p.solver.n_nodes * p.solver.n_dims <= EXACT_SEARCH_UNKNOWNS]
+    groups: dict[tuple, list[int]] = {}  # models whose systems can be solved together
+    for i in small:
+        p = problems[i]
+        key = (np.asarray(p.nodes).tobytes(), p.demos.shape, p.solver.bandwidth)
+        groups.setdefault(key, []).append(i)
+    for idx in groups.values():
+        shared = _SharedSystems(SystemBatch([problems[i].solver for i in idx], problems[idx[0]].nodes,
+                                            [errors[i].values for i in idx], [problems[i].demos for i in idx]),
+                                np.stack([errors[i].beta for i in idx]))
+        for k, i in enumerate(idx):
+            errors[i].systems, errors[i].index = shared, k
+    starts: list[tuple[int, np.ndarray, float]] = []  # (model, grid minimiser, its error)
+    for i, (p, error) in enumerate(zip(problems, errors)):
+        # The grid, plus the alpha of uniform weighting (alpha ∝ beta), so the
+        # result is never worse than the paper's "uniform" baseline either.
+        grid = np.vstack([simplex_grid(len(error.beta), resolution), error.beta / error.beta.sum()])
+        if i not in small:
+            results[i] = _surrogate_search(error, grid, resolution, tolerance)
+            continue
+        grid_errors = error.many(grid)
+        best = int(np.argmin(grid_errors))
+        starts.append((i, grid[best].copy(), float(grid_errors[best])))
+    searches = [_pattern_steps(alpha, e, 0.5 / resolution, tolerance) for _, alpha, e in starts]
+    for (i, _, grid_error), (alpha, best_error) in zip(starts, _run_side_by_side(searches,
+                                                                               [errors[i] for i, _, _ in starts])):
+        results[i] = AlphaSearchResult(alpha=alpha, error=best_error, grid_error=grid_error,
+                                       n_evaluations=errors[i].n_solved)
+    return results  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class _SharedSystems:
+    """The systems of models whose exact searches run together, and their betas by index."""
+
+    batch: SystemBatch
+    betas: np.ndarray
 
 
 class _ExactError:
     """The demonstrations' total reproduction SSE at alpha (eq. 19), each alpha solved once.
 
-    ``error(alpha, learn=f)`` also hands a newly solved (N, T, n) reproduction to ``f``.
+    ``error(alpha, learn=f)`` (the long-demonstration path, on the solver's cached LAPACK
+    factorisations) also hands a newly solved (N, T, n) reproduction to ``f``; :meth:`many` and
+    :func:`_solve_errors` (the exact search) solve by :class:`mccb.solvers.SystemBatch`.
     """
 
     def __init__(self, solver: EqualitySolver, beta: np.ndarray, demos: np.ndarray, nodes: np.ndarray) -> None:
         self.solver, self.beta, self.demos, self.nodes = solver, beta, demos, nodes
         self.values = demos[:, nodes, :]
+        self.systems: _SharedSystems | None = None  # the exact search's systems (model ``index`` of them)
+        self.index = 0
         self._cache: dict[bytes, float] = {}
 
     @property
     def n_solved(self) -> int:
         return len(self._cache)
 
+    def known(self, alpha: np.ndarray) -> float | None:
+        """The error at alpha if it was solved already, else None."""
+        return self._cache.get(np.asarray(alpha, dtype=float).tobytes())
+
     def many(self, alphas: np.ndarray) -> np.ndarray:
-        """The errors at each row of ``alphas``, the new ones solved in one batch
-        (:meth:`mccb.solvers.EqualitySolver.solve_many`)."""
+        """The errors at each row of ``alphas``, the new ones solved in one batch (:func:`_solve_errors`)."""
         keys = [np.asarray(a, dtype=float).tobytes() for a in alphas]
         new, seen = [], set(self._cache)
         for i, k in enumerate(keys):  # not solved yet, each once
             if k not in seen:
                 seen.add(k)
                 new.append(i)
-        # in chunks of about MANY_FLOATS numbers (the systems, their right-hand sides and solutions)
-        size = self.solver.n_nodes * self.solver.n_dims * (self.values.shape[1] * self.values.shape[2]
-                                                           + 3 * self.demos.shape[0])
-        chunk = max(1, MANY_FLOATS // size)
-        for c in range(0, len(new), chunk):
-            part = new[c:c + chunk]
-            X, ok = self.solver.solve_many(alphas[part] / self.beta, self.nodes, self.values)
-            sse = np.where(ok, np.sum((X - self.demos[None]) ** 2, axis=(1, 2, 3)), np.inf)
-            for i, e in zip(part, sse):
-                self._cache[keys[i]] = float(e)
+        if new:  # (the batch keeps one block of systems at a time: its memory does not grow with their number)
+            _solve_errors([self] * len(new), alphas[new])
         return np.array([self._cache[k] for k in keys])
 
     def __call__(self, alpha: np.ndarray, learn: Callable[[np.ndarray], object] | None = None) -> float:
@@ -219,6 +273,60 @@ class _ExactError:
             if learn is not None:
                 learn(X)
         return self._cache[key]
+
+
+def _solve_errors(errors: Sequence[_ExactError], alphas: np.ndarray) -> np.ndarray:
+    """The error of ``errors[g]`` at ``alphas[g]`` for each g, solved in one batch per
+    :class:`~mccb.solvers.SystemBatch` and cached.
+
+    Each error is summed in the compiled loop, in order of the entries, so it does not depend on
+    what else is in the batch.
+    """
+    alphas = np.asarray(alphas, dtype=float)
+    sse = np.empty(len(errors))
+    groups: dict[int, list[int]] = {}
+    for g, e in enumerate(errors):
+        if e.systems is None:
+            e.systems = _SharedSystems(SystemBatch([e.solver], e.nodes, [e.values], [e.demos]), e.beta[None])
+            e.index = 0
+        groups.setdefault(id(e.systems), []).append(g)
+    for idx in groups.values():
+        first = errors[idx[0]]
+        shared = first.systems
+        if all(errors[g] is first for g in idx):
+            owner, beta = np.full(len(idx), first.index, dtype=np.intp), first.beta
+        else:
+            owner = np.array([errors[g].index for g in idx], dtype=np.intp)
+            beta = shared.betas[owner]
+        part, ok = shared.batch.squared_errors(owner, alphas[idx] / beta)
+        sse[idx] = np.where(ok, part, np.inf)
+    for e, a, v in zip(errors, alphas, sse):
+        e._cache[a.tobytes()] = float(v)
+    return sse
+
+
+def _run_side_by_side(searches: Sequence[Generator[np.ndarray, float, tuple[np.ndarray, float]]],
+                      errors: Sequence[_ExactError]) -> list[tuple[np.ndarray, float]]:
+    """Run pattern searches (:func:`_pattern_steps`) side by side: each round, the next point of
+    every unfinished search, those not solved yet solved in one batch (:func:`_solve_errors`).
+    Returns each search's result."""
+    results: list[tuple[np.ndarray, float] | None] = [None] * len(searches)
+    pending: dict[int, np.ndarray] = {}
+    for i, search in enumerate(searches):
+        pending[i] = next(search)
+    while pending:
+        values = {i: errors[i].known(a) for i, a in pending.items()}
+        new = [i for i, v in values.items() if v is None]
+        if new:
+            for i, v in zip(new, _solve_errors([errors[i] for i in new], np.stack([pending[i] for i in new]))):
+                values[i] = float(v)
+        for i in list(pending):
+            try:
+                pending[i] = searches[i].send(values[i])
+            except StopIteration as stop:
+                results[i] = stop.value
+                del pending[i]
+    return results  # type: ignore[return-value]
 
 
 def _simplex_qp(alpha: np.ndarray, b: np.ndarray, G: np.ndarray) -> np.ndarray:
@@ -358,7 +466,23 @@ def _pattern_search(
     f: Callable[[np.ndarray], float], x: np.ndarray, fx: float, step: float, tolerance: float,
     max_step: float | None = None,
 ) -> tuple[np.ndarray, float]:
-    """Compass search on the simplex along the edge directions e_i - e_k.
+    """Compass search on the simplex along the edge directions e_i - e_k (:func:`_pattern_steps`),
+    evaluating f at each point it asks for."""
+    search = _pattern_steps(x, fx, step, tolerance, max_step)
+    try:
+        y = next(search)
+        while True:
+            y = search.send(f(y))
+    except StopIteration as stop:
+        return stop.value
+
+
+def _pattern_steps(
+    x: np.ndarray, fx: float, step: float, tolerance: float, max_step: float | None = None,
+) -> Generator[np.ndarray, float, tuple[np.ndarray, float]]:
+    """Compass search on the simplex along the edge directions e_i - e_k, as a generator: it yields
+    each point to evaluate, is sent its value, and returns (x, f(x)) (:func:`_pattern_search`
+    drives one search; :func:`_run_side_by_side` many).
 
     A sweep tries every direction in turn, keeping each improving step; a sweep without one
     halves the step, and the search ends when the step falls below ``tolerance`` (no edge step
@@ -377,10 +501,10 @@ def _pattern_search(
         improved = False
         for d in directions:
             y = x + step * d
-            if np.any(y < -1e-15):
+            if y.min() < -1e-15:
                 y = np.clip(y, 0.0, None)
                 y /= y.sum()
-            fy = f(y)
+            fy = yield y
             if fy < fx - 1e-15 * max(1.0, abs(fx)):
                 x, fx, improved = y, fy, True
         if not improved:

@@ -26,7 +26,7 @@ costs of eqs. (14)-(16) always exist.
 
 The mixture is fitted by EM (:mod:`mccb.mixture`: scikit-learn's
 :class:`~sklearn.mixture.GaussianMixture` iteration, batched over the coordinates
-of a model, checked against scikit-learn in the tests) on standardised data (each
+and models of a fit, checked against scikit-learn in the tests) on standardised data (each
 column centred and scaled to unit variance, mapped back exactly afterwards), so
 that time indices and metre-scale positions are on a par. It is initialised by
 splitting time into K equal bins (the usual choice in programming by
@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.special import logsumexp
 
 from mccb.exceptions import InvalidInputError, NotFittedError
 from mccb.mixture import MixtureFit, fit_mixtures, m_step
@@ -165,6 +164,16 @@ class GaussianMixtureRegression:
         edges = np.quantile(Zs[:, 0], np.linspace(0.0, 1.0, K + 1))
         labels = np.clip(np.searchsorted(edges, Zs[:, 0], side="right") - 1, 0, K - 1)
         d = Zs.shape[1]
+        counts = np.bincount(labels, minlength=K)
+        ridge = np.eye(d) * max(self.reg_covar, 1e-3)
+        if counts.min() >= 2:  # every bin's mean and sample covariance at once
+            order = np.argsort(labels, kind="stable")
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            means = np.add.reduceat(Zs[order], starts) / counts[:, None]
+            diff = Zs - means[labels]
+            cov = np.add.reduceat((diff[:, :, None] * diff[:, None, :])[order], starts) / (counts - 1)[:, None, None]
+            return {"means_init": means, "precisions_init": np.linalg.inv(cov + ridge),
+                    "weights_init": counts / counts.sum()}
         means = np.empty((K, d))
         precisions = np.empty((K, d, d))
         weights = np.empty(K)
@@ -173,7 +182,7 @@ class GaussianMixtureRegression:
             if len(members) < 2:  # fall back to the neighbourhood of the bin centre
                 members = Zs[np.argsort(np.abs(Zs[:, 0] - 0.5 * (edges[k] + edges[k + 1])))[: max(2, d + 1)]]
             means[k] = members.mean(axis=0)
-            cov = np.cov(members, rowvar=False).reshape(d, d) + np.eye(d) * max(self.reg_covar, 1e-3)
+            cov = np.cov(members, rowvar=False).reshape(d, d) + ridge
             precisions[k] = np.linalg.inv(cov)
             weights[k] = len(members)
         return {"means_init": means, "precisions_init": precisions, "weights_init": weights / weights.sum()}
@@ -191,7 +200,8 @@ class GaussianMixtureRegression:
 
         diff = t[:, None] - mu_t[None, :]  # (Q, K)
         log_p = np.log(self.priors_)[None, :] - 0.5 * (np.log(2 * np.pi * var_t)[None, :] + diff**2 / var_t[None, :])
-        h = np.exp(log_p - logsumexp(log_p, axis=1, keepdims=True))  # (Q, K)
+        top = log_p.max(axis=1, keepdims=True)
+        h = np.exp(log_p - (np.log(np.exp(log_p - top).sum(axis=1, keepdims=True)) + top))  # (Q, K), log-sum-exp
 
         gain = cov_yt / var_t[:, None]  # (K, n) = Sigma_yt Sigma_t^-1
         cond_means = mu_y[None, :, :] + diff[:, :, None] * gain[None, :, :]  # (Q, K, n)
@@ -208,14 +218,15 @@ def fit_regressions(models: Sequence[GaussianMixtureRegression], ts: Sequence[np
     """``[m.fit(t, Y) for ...]``, with the EM of models of one size and dimension run as one batch.
 
     Each model is standardised and initialised on its own; models that share K, the
-    sample dimension, ``reg_covar`` and ``max_iter`` run EM together
-    (:func:`mccb.mixture.fit_mixtures`, scikit-learn's iteration: about 3x faster than
-    one :class:`~sklearn.mixture.GaussianMixture` per coordinate). Returns the models.
+    number and dimension of their EM samples, ``reg_covar`` and ``max_iter`` run EM
+    together (:func:`mccb.mixture.fit_mixtures`, scikit-learn's iteration), so no batch is
+    padded and a model's fit does not depend on which others are fitted with it. Returns
+    the models.
     """
     prepared = [m._standardised(t, Y) for m, t, Y in zip(models, ts, Ys)]
     groups: dict[tuple, list[int]] = {}
     for i, (m, (Zs, _, _, _)) in enumerate(zip(models, prepared)):
-        groups.setdefault((int(m.n_components), Zs.shape[1], float(m.reg_covar), int(m.max_iter)), []).append(i)
+        groups.setdefault((int(m.n_components), Zs.shape, float(m.reg_covar), int(m.max_iter)), []).append(i)
     for (_, _, reg_covar, max_iter), idx in groups.items():
         inits = [prepared[i][3] for i in idx]
         fits = fit_mixtures([prepared[i][0] for i in idx], np.stack([p["weights_init"] for p in inits]),
