@@ -217,7 +217,10 @@ def _solve_blocks(bands, parts, owner, weights, zero_rows, fixed, values, width,
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _sse_blocks(bands, parts, owner, weights, zero_rows, fixed, values, width, targets, sse, ok) -> None:
+def _sse_blocks(systems, targets, sse, ok) -> None:
+    """:func:`_solve_blocks`'s systems (``systems``: :func:`_arguments`' tuple), each solution's squared
+    distance to its model's ``targets`` row into ``sse``."""
+    bands, parts, owner, weights, zero_rows, fixed, values, width = systems
     for g0 in range(0, weights.shape[0], BLOCK):
         x = _solve_block(bands, parts, owner, weights, zero_rows, fixed, values, width, g0, ok)
         for g in range(x.shape[1]):
@@ -281,6 +284,6 @@ def sse_weighted(bands: np.ndarray, parts: np.ndarray, owner: np.ndarray, weight
     G = len(weights)
     sse = np.empty(G)
     ok = np.empty(G, dtype=np.bool_)
-    _sse_blocks(*_arguments(bands, parts, owner, weights, zero_rows, fixed, values, width),
+    _sse_blocks(_arguments(bands, parts, owner, weights, zero_rows, fixed, values, width),
                 np.ascontiguousarray(targets, dtype=float), sse, ok)
     return sse, ok

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -516,6 +516,26 @@ class SolveReport:
     rounding_floor: float = 0.0
 
 
+@dataclass(frozen=True)
+class _InteriorPointProblem:
+    """What :meth:`BoundedSolver._certify` needs of one bounded problem, fixed while the iterates move:
+    the solver's structure ``st``, the bounds' and steps' scales ``L`` and ``rho``, the Hessian,
+    gradient and Jacobian-transpose functions, the bounded entries and steps, the bounds themselves."""
+
+    st: Any
+    L: float
+    rho: float
+    hessian: Callable
+    grad_f0: Callable
+    jt: Callable
+    n_up: int
+    n_lo: int
+    up_idx: np.ndarray
+    lo_idx: np.ndarray
+    steps: np.ndarray
+    bounds: Any
+
+
 class BoundedSolver:
     """Exact-to-tolerance solver of eqs. (12)-(13) with bounds and a step bound.
 
@@ -826,14 +846,14 @@ class BoundedSolver:
         np.maximum(-f, 1e-2, out=s)
         lam.fill(1e-2)
         tau = 0.995  # fraction of the step to the boundary
-        args = (st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds)
+        problem = _InteriorPointProblem(st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds)
         for it in range(1, self.max_iter + 1):
             grad = grad_f0(x)
             r_p = f + s
             mu = float(s @ lam) / m
             # (the gap test first: the violation is needed only when it passes)
             if m * mu / sig <= 0.1 * self.gap_tol * J0 + self._floor(x) and viol(f) <= self.feas_tol:
-                out = self._certify(x, lam, f, d, it - 1, *args, final=False)
+                out = self._certify(problem, x, lam, f, d, it - 1, final=False)
                 if out is not None:
                     return out
             w = lam / s
@@ -878,7 +898,7 @@ class BoundedSolver:
             np.maximum(s, 1e-300, out=s)
             if not np.isfinite(x).all() or np.max(lam) > 1e14:
                 break
-        return self._certify(x, lam, f, d, it, *args, final=True)
+        return self._certify(problem, x, lam, f, d, it, final=True)
 
     def _floor(self, x: np.ndarray) -> float:
         """Double-precision floor of J near x: 4 sum_i H_ii (eps x_i)^2.
@@ -918,9 +938,12 @@ class BoundedSolver:
         """J(x) = sum_c w_c |M_c x - m_c|^2, from the residuals (x'Hx - 2g'x + c would cancel)."""
         return float(sum(w * c.value(x.reshape(self.n_nodes, self.n_dims)) for w, c in zip(self.weights, self.costs)))
 
-    def _certify(self, x, lam, f, d, it, st, L, rho, hessian, grad_f0, jt, n_up, n_lo, up_idx, lo_idx, steps, bounds,
-                 final):
+    def _certify(self, problem: "_InteriorPointProblem", x, lam, f, d, it, final):
         """The solution if it meets the stated tolerances; else None, or (``final``) an error."""
+        st, L, rho, hessian, grad_f0, jt = (problem.st, problem.L, problem.rho, problem.hessian, problem.grad_f0,
+                                            problem.jt)
+        n_up, n_lo, up_idx, lo_idx, steps, bounds = (problem.n_up, problem.n_lo, problem.up_idx, problem.lo_idx,
+                                                     problem.steps, problem.bounds)
         T, n = self.n_nodes, self.n_dims
         violation_up = (x[up_idx] - bounds.upper.reshape(-1)[up_idx]) if n_up else np.zeros(0)
         violation_lo = (bounds.lower.reshape(-1)[lo_idx] - x[lo_idx]) if n_lo else np.zeros(0)
