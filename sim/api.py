@@ -45,6 +45,7 @@ from sim.exceptions import InvalidViaNodesError, SimInputError
 from sim.report.traces import trace_arrays
 from sim.report.video import VideoRenderer
 from sim.robot.adapters import RobotAdapter
+from sim.scene.arena import CameraPose
 from sim.scene.cache import SceneCache
 from sim.scene.scene import Scene
 from sim.skills import SkillLayout, check_via_nodes, layout_class
@@ -67,8 +68,9 @@ class RolloutSettings:
             is the via points' hit tolerance.
         tracker: the tracker's parameters (:class:`~sim.control.tracker.TrackerConfig`; ``None``:
             the defaults).
-        camera: the video's camera (``front``, ``side``, ``top``); ``None``: the skill's
-            ``default_camera`` (the view that shows its contacts).
+        camera: the video's camera (``front``, ``side``, ``top``, or a
+            :class:`~sim.scene.arena.CameraPose`); ``None``: the skill's ``default_camera`` (the
+            view that shows its contacts).
         width, height, fps: the video's format (even pixel counts, at least 16; frames per
             second of simulated time).
     """
@@ -88,6 +90,8 @@ class RolloutSettings:
             object.__setattr__(self, "tracker", TrackerConfig())
         if not isinstance(self.limits, Limits):
             raise SimInputError(f"limits must be a sim.verdict.Limits, got {type(self.limits).__name__}")
+        if isinstance(self.camera, str) and "," in self.camera:  # a pose given as text
+            object.__setattr__(self, "camera", CameraPose.parse(self.camera))
         if not isinstance(self.tracker, TrackerConfig):
             raise SimInputError(f"tracker must be a sim.control.TrackerConfig, got {type(self.tracker).__name__}")
         for name in ("width", "height", "fps"):
@@ -196,7 +200,8 @@ class Simulator:
         renderer = None
         if film is not None:
             camera = settings.camera if settings.camera is not None else layout.default_camera
-            scene.camera_id(camera)  # bad camera: fail before simulating
+            if not isinstance(camera, CameraPose):
+                scene.camera_id(camera)  # bad camera: fail before simulating
             renderer = VideoRenderer(scene, film.path, width=settings.width, height=settings.height, fps=settings.fps,
                                      camera=camera)
         tracker = self._tracker(scene, settings)
@@ -206,7 +211,7 @@ class Simulator:
         if renderer is not None:
             renderer.set_paths(planned=timed_base.nodes, via_targets=layout.frame.to_base(targets),
                                via_windows=[via_window(timed_skill, n) for n in nodes],
-                               tolerance=settings.limits.via_tolerance_m)
+                               tolerance=settings.limits.via_tolerance_m, goal=layout.frame.to_base(layout.goal))
             renderer.set_caption(**film.caption())
             listeners.insert(0, renderer.on_tick)
         try:  # the renderer stays open until the verdict is known, to end the video on it

@@ -13,7 +13,7 @@ import pytest
 from mccb.cli import main
 from sim.report.files import scene_files
 from sim.report.html import write_run_report
-from sim.verdict.checks import checks_of, first_failed, verdict_line
+from sim.verdict.checks import checks_of, first_failed, format_value, verdict_line
 
 LINK = re.compile(r'(?:href|src)="([^"]+)"')
 
@@ -64,10 +64,17 @@ def test_verdict_comes_first_and_each_scene_has_a_row_with_its_checks(picking_ru
         assert "PASSED: all 2 scenes" in html
     else:
         assert f"FAILED: {n_pass} of 2 scenes" in html
+    import re
+
+    table = html[html.index('id="scenes"'):html.index("</table>", html.index('id="scenes"'))]
+    heads = [re.sub(r"<wbr>", "", h) for h in re.findall(r"<th[^>]*>(.*?)</th>", table)]
+    names = [re.sub(r"<span.*", "", h) for h in heads]  # the name, then the limit every scene shares
     for s in report["scenes"]:
         assert f'id="scene-{s["scene"]}"' in html
         for c in checks_of(s["report"]):
-            assert f">{c['name']}</th>" in html
+            assert c["name"] in names
+            if c["name"] != "task_success":  # each check's limit shown once, under its name
+                assert f"&le; {format_value(c['limit'], c['name'])}" in heads[names.index(c["name"])]
         # the per-scene JSON and the trace hold what the page shows
         saved = json.loads((out / scene_files(s["scene"])["json"]).read_text())
         assert saved["report"]["success"] == s["report"]["success"]

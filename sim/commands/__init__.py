@@ -15,10 +15,10 @@ from typing import Any, Callable
 from mccb.commands import options
 from mccb.parallel import ExecutorSpec
 from mccb.progress import progress
-from sim.exceptions import SimError, UnknownCameraError
+from sim.exceptions import SimError
 
 __all__ = ["import_simulator", "skill_names", "skill_type", "add_skill", "progress_bar", "add_robot", "add_limits",
-           "limits_of", "add_executor", "executor_of", "rollout_of", "check_camera"]
+           "limits_of", "add_executor", "executor_of", "rollout_of", "check_camera", "CAMERA_HELP"]
 
 
 def import_simulator():
@@ -59,10 +59,15 @@ def progress_bar(desc: str, unit: str = "scene") -> Callable[[int], Any]:
     return lambda total: progress(total, desc, unit)
 
 
-def check_camera(camera: str) -> None:
-    cameras = import_simulator()[1].CAMERAS
-    if camera not in cameras:
-        raise UnknownCameraError(f"unknown camera {camera!r}; choose from {', '.join(cameras)}")
+def check_camera(camera: str):
+    """``--camera``: a named camera or a pose ``azimuth,elevation,distance[,x,y,z]``; the message names both."""
+    return import_simulator()[1].parse_camera(camera)
+
+
+#: ``--camera``'s help.
+CAMERA_HELP = ("video camera: front, side or top, or a pose AZIMUTH,ELEVATION,DISTANCE[,X,Y,Z] (degrees, degrees, "
+               "metres; looking at X,Y,Z, default the workspace's middle) as MuJoCo's viewer places a free camera "
+               "(default: the skill's camera, which shows its contacts)")
 
 
 def add_robot(parser: argparse.ArgumentParser) -> None:

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
 from mccb.cli import echo
 from mccb.commands import options
 from mccb.methods import METHODS
 from mccb.output import RunFolder
-from mccb.progress import progress
+from mccb.progress import format_seconds, progress
 from sim.commands import add_executor, add_limits, add_robot, executor_of, import_simulator, rollout_of, skill_names
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "FILES", "CELLS"]
@@ -39,7 +41,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.jobs.benchmark import BenchmarkConfig, markdown_table, validate  # deferred: mccb --help stays fast
+    from sim.jobs.benchmark import (BenchmarkConfig, estimate_seconds, markdown_table,  # deferred: mccb --help
+                                    validate)
     from sim.jobs.benchmark import run as run_benchmark  # benchmark, then the tables and report.html
 
     n_tasks = len(args.skills) * len(args.methods) * args.scenes
@@ -47,6 +50,10 @@ def run(args: argparse.Namespace) -> int:
                              source=args.source, rail_dir=args.rail_dir, rollout=rollout_of(args),
                              executor=executor_of(args, n_tasks))
     validate(config)
+    workers = config.executor.workers or min(2, os.cpu_count() or 1)
+    echo(f"mccb benchmark sim: {len(config.skills)} skill(s) x {len(config.methods)} method(s) x {config.n_scenes} "
+         f"scene(s) = {config.scenes()} rollouts on {workers} worker(s), about "
+         f"{format_seconds(estimate_seconds(config, workers))}", file=sys.stderr)
     # the cells' files (cells/<skill>/<method>/...): any found there count as an earlier run's, so they
     # are replaced only with --force, never silently
     with RunFolder(args.out, args.force, planned=FILES, patterns=(CELLS,), command="mccb benchmark sim") as out:

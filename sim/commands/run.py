@@ -15,7 +15,7 @@ from pathlib import Path
 from mccb.commands import options
 from mccb.output import check_input_file
 from mccb.cli import echo
-from sim.commands import (add_executor, add_limits, add_robot, add_skill, check_camera, executor_of,
+from sim.commands import (CAMERA_HELP, add_executor, add_limits, add_robot, add_skill, check_camera, executor_of,
                           import_simulator, progress_bar, rollout_of)
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run"]
@@ -37,8 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     options.add_out(p, required=False, help="output folder (default runs/SKILL)")
     p.add_argument("--video", choices=("first", "all", "none"), default="first",
                    help="which scenes to film (default: the first)")
-    p.add_argument("--camera", default=None,
-                   help="video camera: front, side or top (default: the skill's, which shows its contacts)")
+    p.add_argument("--camera", default=None, metavar="NAME|POSE", help=CAMERA_HELP)
     add_robot(p)
     add_limits(p)
     add_executor(p)

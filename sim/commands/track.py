@@ -26,7 +26,7 @@ from mccb.files import read_npy
 from mccb.progress import progress
 from mccb.output import atomic_path, check_input_file, check_output_file
 from mccb.validation import MAX_NODES
-from sim.commands import add_limits, add_robot, add_skill, check_camera, import_simulator, rollout_of
+from sim.commands import CAMERA_HELP, add_limits, add_robot, add_skill, check_camera, import_simulator, rollout_of
 from sim.exceptions import InvalidTrajectoryError, SimInputError
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "load_trajectory", "TickBar"]
@@ -45,8 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write an MP4 of the rollout")
     p.add_argument("--report", default=None, metavar="OUT.json", help="write the JSON report")
     p.add_argument("--force", action="store_true", help="replace an existing --report or --video file")
-    p.add_argument("--camera", default=None, metavar="NAME",
-                   help="video camera: front, side or top (default: the skill's, which shows its contacts)")
+    p.add_argument("--camera", default=None, metavar="NAME|POSE", help=CAMERA_HELP)
     p.add_argument("--robot-xml", default=None, metavar="PATH",
                    help="deprecated: the older spelling of --robot PATH (still works for a release)")
     add_robot(p)
@@ -144,9 +143,10 @@ def _print_summary(rep: dict, args: argparse.Namespace) -> None:
         lines.append(f"  via node {v['node']}: closest {v['min_distance_m']:.4f} m -> "
                      f"{'hit' if v['hit'] else 'MISSED'}")
     goal = rep["goal_error_m"]
+    worst = rep.get("max_tracking_error_m")
     lines.append(f"  goal error {'n/a' if goal is None else f'{goal:.4f} m'}, tracking RMSE "
-                 f"{rep['tracking_rmse_m']:.4f} m, max joint limit violation "
-                 f"{rep['max_joint_limit_violation']:.4f} rad")
+                 f"{rep['tracking_rmse_m']:.4f} m (largest {'n/a' if worst is None else f'{worst:.4f} m'}: the "
+                 f"tracking_error check), max joint limit violation {rep['max_joint_limit_violation']:.4f} rad")
     if rep["unreachable_nodes"]:
         lines.append(f"  unreachable nodes: {rep['unreachable_nodes']}")
     if rep["physics_warnings"] or rep["unstable"]:

@@ -45,8 +45,8 @@ from sim.robot.adapters import resolve_robot
 from sim.skills import layout_class
 from sim.verdict.checks import most_failed
 
-__all__ = ["METHODS", "benchmark", "validate", "BenchmarkRow", "BenchmarkConfig", "write_tables", "markdown_table",
-           "write_report", "run", "COLUMNS"]
+__all__ = ["METHODS", "benchmark", "validate", "estimate_seconds", "BenchmarkRow", "BenchmarkConfig", "write_tables",
+           "markdown_table", "write_report", "run", "COLUMNS"]
 
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
            "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
@@ -93,6 +93,19 @@ def _row(source: str, skill: str, method: str, reports: Sequence[dict]) -> Bench
                         # a diverged scene has no goal error: the mean is then unknown, not 0.0 m (the best)
                         None if None in goals else float(np.mean(goals)),
                         float(np.mean([r["tracking_rmse_m"] for r in reports])), worst, count)
+
+
+#: What one scene's rollout costs on one core (s): building or re-posing its scene, the IK reference
+#: and the physics of an 8 s skill (measured on the 2-core development machine, 0.3 s), with headroom.
+SCENE_SECONDS = 0.5
+#: What one (skill, method) cell's fit and reproductions cost on one core (s): the default ensemble's
+#: fit dominates (about 1 s; the baselines and fixed weightings less).
+CELL_SECONDS = 1.5
+
+
+def estimate_seconds(config: BenchmarkConfig, workers: int) -> float:
+    """A rough wall time of ``config`` on ``workers`` processes (to say what a benchmark will take)."""
+    return (len(config.pairs) * CELL_SECONDS + config.scenes() * SCENE_SECONDS) / max(1, workers)
 
 
 def validate(config: BenchmarkConfig) -> None:

@@ -252,13 +252,15 @@ def _deprecated_config(skill: str, executor: Any, old: dict[str, Any]) -> tuple[
 
 def summary_table(report: dict[str, Any]) -> str:
     """A console table of a run: one row per scene, and the totals."""
-    rows = ["scene  success  via hits  goal err (mm)  tracking RMSE (mm)  table bound"]
+    rows = ["scene     success  via hits  goal err (mm)  tracking RMSE / largest (mm)  table bound"]
     for s in report["scenes"]:
         r = s["report"]
         hits = sum(v["hit"] for v in r["via_points"])
         goal = r["goal_error_m"]
-        rows.append(f"{s['scene']:>5}  {'yes' if r['success'] else 'NO':>7}  {hits:>4}/{len(r['via_points']):<3}  "
-                    f"{'n/a' if goal is None else f'{goal * 1e3:.1f}':>13}  {r['tracking_rmse_m'] * 1e3:>18.1f}  "
+        worst = r.get("max_tracking_error_m")
+        tracking = f"{r['tracking_rmse_m'] * 1e3:.1f} / {'n/a' if worst is None else f'{worst * 1e3:.1f}'}"
+        rows.append(f"scene_{s['scene']:02d}  {'yes' if r['success'] else 'NO':>7}  {hits:>4}/{len(r['via_points']):<3}  "
+                    f"{'n/a' if goal is None else f'{goal * 1e3:.1f}':>13}  {tracking:>28}  "
                     f"{'yes' if s['table_bound_used'] else 'no':>11}")
         if not r["success"]:  # the failed checks, one per line (sim.verdict.checks)
             rows.append(format_failed(r, indent="       failed "))

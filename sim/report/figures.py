@@ -33,7 +33,8 @@ DPI = 90
 PLANNED = "#e6b800"
 ACHIEVED = "#1a73e8"
 FAILED = "#d93025"
-DEMO = "#9aa0a6"
+#: Demonstrations: dark grey, dashed and drawn over the reproductions, so they show where both overlap.
+DEMO = "#3c4043"
 COORDS = ("cartesian", "tangent", "laplacian")
 #: Title height in axes coordinates, given so matplotlib does not place each title by
 #: measuring the tick labels under it (no figure here has ticks above its axes, so the
@@ -50,6 +51,12 @@ def _plt():
     import matplotlib.pyplot as plt  # deferred: matplotlib loads with the first figure
 
     return plt
+
+
+def _mpl_ticker():
+    import matplotlib.ticker  # deferred: matplotlib loads with the first figure
+
+    return matplotlib.ticker
 
 
 def preload() -> None:
@@ -100,7 +107,10 @@ def _four_views(fig, draw) -> None:
     ax3.set_ylabel("y")
     ax3.set_zlabel("z")
     ax3.set_title("3-D", fontsize=9)  # (a 3-D axis places its title its own way)
-    ax3.tick_params(labelsize=6)
+    ax3.tick_params(labelsize=6, pad=0)
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):  # three ticks each: their labels no longer run into the next plot
+        axis.set_major_locator(_mpl_ticker().MaxNLocator(3))
+        axis.labelpad = -4
     for k, (i, j, xl, yl, title) in enumerate(_PROJ):
         ax = fig.add_subplot(1, 4, k + 2)
         draw(ax, i, j)
@@ -160,16 +170,16 @@ def paths_figure(path: str | Path, demos: np.ndarray | None, reproductions: Sequ
     failed_paths = [X for X, ok in zip(reproductions, passed) if not ok]
 
     def draw(ax, i, j):
-        _lines(ax, demos, i, j, color=DEMO, lw=1.0)
-        _lines(ax, ok_paths, i, j, color=ACHIEVED, lw=1.2, alpha=0.85)
-        _lines(ax, failed_paths, i, j, color=FAILED, lw=1.2, alpha=0.85)  # failed ones on top
+        _lines(ax, ok_paths, i, j, color=ACHIEVED, lw=1.6, alpha=0.55)
+        _lines(ax, failed_paths, i, j, color=FAILED, lw=1.6, alpha=0.8)  # failed ones over the passed
+        _lines(ax, demos, i, j, color=DEMO, lw=0.9, linestyles=(0, (4, 2)), alpha=0.9)  # the demonstrations on top
         _points(ax, via_pts, i, j, marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8)
         _points(ax, goal_pts, i, j, marker="x", s=14, color="k", linewidths=0.8)
 
     _four_views(fig, draw)
     from matplotlib.lines import Line2D  # deferred: matplotlib loads with the first figure
 
-    handles = [Line2D([], [], color=DEMO, label=f"demonstrations ({len(demos)})")] if len(demos) else []
+    handles = [Line2D([], [], color=DEMO, ls=(0, (4, 2)), label=f"demonstrations ({len(demos)})")] if len(demos) else []
     handles += [Line2D([], [], color=ACHIEVED, label="reproduction, passed"),
                Line2D([], [], color=FAILED, label="reproduction, failed"),
                Line2D([], [], marker="o", ls="", mfc="none", color="k", label="via points"),

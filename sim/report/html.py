@@ -39,7 +39,7 @@ from sim.report import figures
 from sim.report.files import DEMOS_NAME, REPORT_NAME, OutputFolder, output_folder, scene_files
 from sim.report.traces import load_trace
 from sim.robot.assets import robot_label
-from sim.verdict.checks import checks_of, failure_counts, format_check, format_value, verdict_line
+from sim.verdict.checks import CHECKS, checks_of, failure_counts, format_check, format_value, verdict_line
 
 __all__ = ["write_run_report", "write_benchmark_report", "run_page", "run_figures", "draw_run_figure",
            "scene_figures", "MAX_SCENE_FIGURES"]
@@ -62,6 +62,9 @@ text-align:left;vertical-align:top;white-space:nowrap}th{background:#f1f3f4;font
 td.pass{background:#e6f4ea}td.fail{background:#fce8e6;font-weight:600}td.info{color:#5f6368}
 td.num{text-align:right}.meta{color:#5f6368}.meta b{color:#202124}
 .scroll{overflow-x:auto}img{max-width:100%;height:auto;border:1px solid #eee}
+table#scenes{font-size:12px}table#scenes th{white-space:normal;max-width:96px;line-height:1.2}
+table#scenes td{padding:3px 5px}table#scenes th .meta{font-weight:400;display:block}
+table#scenes td.first{white-space:normal;min-width:110px;max-width:190px}
 video{max-width:480px;width:100%;background:#000;display:block;margin:4px 0 12px}
 details{margin:6px 0}summary{cursor:pointer;font-weight:600}code{font-size:12px}
 .vids{display:flex;flex-wrap:wrap;gap:16px}.vids figure{margin:0}
@@ -81,13 +84,15 @@ def _page(title: str, body: Iterable[str]) -> str:
 
 # -- the run page ---------------------------------------------------------------------------
 
-def _check_cell(c: dict[str, Any] | None) -> str:
+def _check_cell(c: dict[str, Any] | None, shared_limit: bool = False) -> str:
+    """One check's cell: its value (and its limit, unless the column's head shows the one every scene has)."""
     if c is None:
         return "<td class=\"info\">-</td>"
     name = str(c["name"])
     value = format_value(c.get("value"), name)
     lim = c.get("limit")
-    lim_text = "" if lim is None or isinstance(lim, bool) else f" <span class=\"meta\">/ {_h(format_value(lim, name))}</span>"
+    lim_text = "" if shared_limit or lim is None or isinstance(lim, bool) else \
+        f" <span class=\"meta\">/ {_h(format_value(lim, name))}</span>"
     if c.get("passed") is None or not c.get("counts", True):
         cls, mark = "info", ""
         if c.get("passed") is False:
@@ -95,6 +100,16 @@ def _check_cell(c: dict[str, Any] | None) -> str:
     else:
         cls, mark = ("pass", "") if c["passed"] else ("fail", " &#10007;")
     return f"<td class=\"{cls}\" title=\"{_h(format_check(c))}\">{_h(value)}{lim_text}{mark}</td>"
+
+
+def _check_head(name: str, limits: set[Any]) -> str:
+    """A check's column head: its name (breakable at each ``_``) and the limit every scene shares."""
+    label = "_<wbr>".join(_h(part) for part in name.split("_"))
+    meaning = CHECKS[name].meaning if name in CHECKS else ""
+    (lim,) = limits if len(limits) == 1 else (None,)
+    shown = "" if lim is None or isinstance(lim, bool) or name == "task_success" else \
+        f"<span class=\"meta\">&le; {_h(format_value(lim, name))}</span>"
+    return f"<th title=\"{_h(meaning)}\">{label}{shown}</th>"
 
 
 def _most_failed(scenes: Sequence[dict[str, Any]]) -> list[tuple[str, int]]:
@@ -113,12 +128,22 @@ def _verdict_block(scenes: Sequence[dict[str, Any]], what: str = "scenes") -> st
 
 
 def _scene_table(folder: Path, scenes: Sequence[dict[str, Any]]) -> str:
+    """One row per scene: verdict, first failed check, every check's value, the scene's files.
+
+    A check's limit is the same in every scene of a run, so it is shown once, in the column's head
+    (a cell shows it only where scenes differ, as an older report's derived rows may): the table fits
+    a 1,400 px window with every check and the files' links in view.
+    """
     names: list[str] = []
+    limits: dict[str, set[Any]] = {}
     for s in scenes:
         for c in checks_of(s["report"]):
             if c["name"] not in names:
                 names.append(c["name"])
-    head = "".join(f"<th>{_h(n)}</th>" for n in names)
+            lim = c.get("limit")
+            limits.setdefault(c["name"], set()).add(lim if not isinstance(lim, list) else tuple(lim))
+    head = "".join(_check_head(n, limits[n]) for n in names)
+    shared = {n for n in names if len(limits[n]) == 1}
     rows = []
     for s in scenes:
         k = int(s["scene"])
@@ -132,13 +157,16 @@ def _scene_table(folder: Path, scenes: Sequence[dict[str, Any]]) -> str:
         links = [f"<a href=\"{f[key]}\">{label}</a>" for key, label in
                  (("video", "video"), ("json", "JSON"), ("paths_png", "paths"), ("time_png", "time"))
                  if (folder / f[key]).exists()]
-        cells = "".join(_check_cell(by_name.get(n)) for n in names)
-        rows.append(f"<tr id=\"scene-{k}\"><td class=\"num\">{k}</td>{verdict}<td>{first}</td>{cells}"
-                    f"<td>{' &middot; '.join(links)}</td></tr>")
+        cells = "".join(_check_cell(by_name.get(n), n in shared) for n in names)
+        rows.append(f"<tr id=\"scene-{k}\"><td class=\"num\">{k:02d}</td>{verdict}<td class=\"first\">{first}</td>"
+                    f"{cells}<td>{' &middot; '.join(links)}</td></tr>")
     return ("<div class=\"scroll\"><table id=\"scenes\"><tr><th>scene</th><th>verdict</th><th>first failed check</th>"
             f"{head}<th>files</th></tr>\n" + "\n".join(rows) + "</table></div>"
-            "<p class=\"meta\">Cells: value / limit; red = failed a check of the verdict; grey = a figure "
-            "shown for information, not part of this report's verdict.</p>")
+            "<p class=\"meta\">Cells: each check's value, its limit under its name; red = failed a check of the "
+            "verdict; grey = a figure shown for information, not part of this report's verdict. "
+            "<b>tracking_error</b> is the largest distance between the achieved and the commanded tool "
+            "position in the rollout (the terminal's table also gives their root mean square, the "
+            "tracking RMSE).</p>")
 
 
 def _via_targets(rep: dict[str, Any]) -> np.ndarray:
@@ -204,8 +232,8 @@ def _figures(out: OutputFolder, report: dict[str, Any], scenes: Sequence[dict[st
             tmp.write_bytes(png if png is not None else draw_run_figure(job))
     if "fig_paths.png" in jobs:
         body += ["<h2>Demonstrations and reproductions</h2>",
-                 "<p class=\"meta\">Skill frame (m). Grey: the demonstrations learned from; blue: reproductions "
-                 "in the new scenes that passed; red: those that failed.</p>",
+                 "<p class=\"meta\">Skill frame (m). Dashed grey: the demonstrations learned from; blue: "
+                 "reproductions in the new scenes that passed; red: those that failed.</p>",
                  "<img src=\"fig_paths.png\" alt=\"demonstrations and reproductions\">"]
     if "fig_via.png" in jobs:
         body += ["<h2>Via points</h2>", "<p class=\"meta\">Closest approach of the tool to each via point in its "
@@ -239,13 +267,18 @@ def _figures(out: OutputFolder, report: dict[str, Any], scenes: Sequence[dict[st
             with out.file(f[key]) as tmp:
                 tmp.write_bytes(pngs[key])
         status = "passed" if s["report"].get("success") else "FAILED"
-        per_scene.append(f"<details{' open' if not per_scene else ''}><summary>scene {k}: {status}</summary>"
-                         f"<img loading=\"lazy\" src=\"{f['paths_png']}\" alt=\"scene {k} planned vs achieved\">"
-                         f"<img loading=\"lazy\" src=\"{f['time_png']}\" alt=\"scene {k} over time\"></details>")
+        per_scene.append(f"<details{' open' if not per_scene else ''}><summary>scene_{k:02d}: {status}</summary>"
+                         f"<img loading=\"lazy\" src=\"{f['paths_png']}\" alt=\"scene_{k:02d} planned vs achieved\">"
+                         f"<img loading=\"lazy\" src=\"{f['time_png']}\" alt=\"scene_{k:02d} over time\"></details>")
     if per_scene:
+        which = (f" Drawn for {len(per_scene)} of the {len(scenes)} scenes (at most {MAX_SCENE_FIGURES}: the failed "
+                 "ones first, then the first that passed), as each scene's two figures take about half a second; "
+                 "every scene's trace is in its <code>scene_XX_trace.npz</code>, and "
+                 "<code>sim.report.html.scene_figures(sim.report.traces.load_trace(path), scene_report)</code> "
+                 "draws any other.") if len(per_scene) < len(scenes) else ""
         body += ["<h2>Per scene: planned vs achieved, tracking error and contact forces over time</h2>",
                  "<p class=\"meta\">Skill frame (m); forces are the largest single contact normal force per "
-                 "control tick; dashed lines are the report's limits where it has them.</p>", *per_scene]
+                 f"control tick; dashed lines are the report's limits where it has them.{which}</p>", *per_scene]
     return body
 
 
@@ -283,6 +316,7 @@ def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | No
     files = [f"<a href=\"{f}\">{f}</a>" for f in ("report.json", "skill.npz") if (folder / f).exists()]
     body.append("<p class=\"meta\">" + "; ".join(meta) + "." + (f" Files: {', '.join(files)}." if files else "")
                 + "</p>")
+    figures_body = _figures(out, report, scenes, drawn_figures, drawn_run)  # first: the table links the files
     body += ["<h2>Scenes</h2>", _scene_table(folder, scenes)]
     vids = [s for s in scenes if (folder / scene_files(int(s["scene"]))["video"]).exists()]
     if vids:
@@ -291,9 +325,9 @@ def run_page(folder: "str | Path | Any", report: dict[str, Any], title: str | No
             k = int(s["scene"])
             status = "passed" if s["report"].get("success") else "FAILED"
             body.append(f"<figure><video controls preload=\"metadata\" src=\"{scene_files(k)['video']}\"></video>"
-                        f"<figcaption>scene {k}: {status}</figcaption></figure>")
+                        f"<figcaption>scene_{k:02d}: {status}</figcaption></figure>")
         body.append("</div>")
-    body += _figures(out, report, scenes, drawn_figures, drawn_run)
+    body += figures_body
     return _page(title, body)
 
 

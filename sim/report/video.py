@@ -9,7 +9,8 @@ Overlays, drawn into the scene each frame (base frame):
 * the planned tool path (the trajectory's nodes), a thin yellow line, visible ahead of
   the tool and wherever the achieved path departs from it;
 * the via points, spheres of the hit tolerance's radius (at least 12 mm), red until the tool has come
-  within the tolerance during the via point's time window, then green.
+  within the tolerance during the via point's time window, then green;
+* the goal, a translucent purple sphere of the same radius.
 
 Text (:class:`Annotator`), drawn on each captured frame with Pillow: a caption band (skill,
 scene k of K, robot, method, sim time), a legend of the overlays, and, once the rollout's
@@ -23,7 +24,8 @@ with matplotlib, as Pillow is) and is testable on the frame itself.
 
 Example::
 
-    from sim.scene.scene import Scene
+    from sim.scene.arena import CameraPose
+from sim.scene.scene import Scene
     scene = Scene()
     with VideoRenderer(scene, "out.mp4", camera="side") as video:
         video.capture()          # one frame of the current state
@@ -50,6 +52,7 @@ from mccb.output import no_space
 from sim.exceptions import RenderingUnavailableError, SimError, SimInputError
 from sim.gl import USER_GL
 from sim.robot.assets import robot_label as _model_label
+from sim.scene.arena import CameraPose
 from sim.scene.scene import Scene
 from sim.verdict.checks import verdict_line
 
@@ -60,6 +63,7 @@ PLANNED_RGBA = np.array([1.0, 0.85, 0.1, 1.0], dtype=np.float32)
 ACHIEVED_RGBA = np.array([0.1, 0.45, 1.0, 1.0], dtype=np.float32)
 VIA_MISS_RGBA = np.array([0.95, 0.15, 0.1, 1.0], dtype=np.float32)
 VIA_HIT_RGBA = np.array([0.1, 0.9, 0.2, 1.0], dtype=np.float32)
+GOAL_RGBA = np.array([0.62, 0.2, 0.9, 0.55], dtype=np.float32)
 #: Smallest drawn radius of a via sphere (m), so it stays visible from afar.
 VIA_MIN_RADIUS = 0.012
 LINE_WIDTH_PX = 2.0
@@ -97,7 +101,7 @@ class Annotator:
     :attr:`legend_box` = ``(x0, y0, x1, y1)``.
     """
 
-    def __init__(self, width: int, height: int, caption: str, with_via: bool):
+    def __init__(self, width: int, height: int, caption: str, with_via: bool, with_goal: bool = False):
         self.width, self.height = width, height
         self.size = max(10, round(height / 32))
         self.font = _font(self.size)
@@ -112,6 +116,8 @@ class Annotator:
         entries = [("line", PLANNED_RGBA, 2, "planned path"), ("line", ACHIEVED_RGBA, 4, "achieved path")]
         if with_via:
             entries += [("dot", VIA_MISS_RGBA, 0, "via point, not yet hit"), ("dot", VIA_HIT_RGBA, 0, "via point hit")]
+        if with_goal:
+            entries += [("dot", GOAL_RGBA, 0, "goal")]
         row = round(self.size * 1.35)
         swatch = round(self.size * 1.8)
         text_w = max(draw.textlength(e[3], font=self.font) for e in entries)
@@ -266,18 +272,18 @@ class VideoRenderer:
         width, height: frame size in pixels (even numbers).
         fps: frames per second of the video; during a rollout one frame is rendered per
             ``1/fps`` seconds of simulated time.
-        camera: a camera name of the scene.
+        camera: a camera name of the scene, or a :class:`~sim.scene.arena.CameraPose` (a free camera).
         annotate: draw the caption, legend and verdict (:class:`Annotator`) on the frames.
     """
 
     def __init__(self, scene: Scene, path: str | Path | None = None, *, width: int = 640,
-                 height: int = 480, fps: int = 30, camera: str = "front", annotate: bool = True):
+                 height: int = 480, fps: int = 30, camera: "str | CameraPose" = "front", annotate: bool = True):
         if width < 16 or height < 16 or width % 2 or height % 2:
             raise SimInputError(f"video size must be even and at least 16x16 pixels, got {width}x{height}")
         if not (isinstance(fps, int) and fps > 0):
             raise SimInputError(f"fps must be a positive integer, got {fps!r}")
         self.scene = scene
-        self.camera_id = scene.camera_id(camera)
+        self.camera_id = _camera(scene, camera)
         self.width, self.height, self.fps = width, height, fps
         self.path = None if path is None else Path(path)
         self.renderer = make_renderer(scene.model, width, height)
@@ -289,6 +295,7 @@ class VideoRenderer:
         self._windows: list[tuple[float, float]] = []
         self._via_hit: list[bool] = []
         self._tolerance = 0.01
+        self._goal: np.ndarray | None = None
         self._achieved: list[np.ndarray] = []
         self.annotate = annotate
         self._caption: dict = {}
@@ -299,17 +306,17 @@ class VideoRenderer:
     # -- text ---------------------------------------------------------------------------
     def set_caption(self, *, scene: int | None = None, n_scenes: int | None = None,
                     method: str | None = None, robot: str | None = None) -> None:
-        """What the caption names besides the skill: scene ``scene + 1`` of ``n_scenes``, method, robot."""
+        """What the caption names besides the skill: scene ``scene`` (``scene_0k``) of ``n_scenes``, method, robot."""
         self._caption = {"scene": scene, "n_scenes": n_scenes, "method": method, "robot": robot}
         self._annotator = None
 
     def caption_text(self) -> str:
-        """``skill · scene k of K · robot · method`` (parts that are known)."""
+        """``skill · scene_0k (K scenes) · robot · method`` (the parts that are known)."""
         c = self._caption
         layout = self.scene.layout
         parts = [layout.skill if layout is not None else "no skill"]
-        if c.get("scene") is not None:
-            parts.append(f"scene {c['scene'] + 1}" + (f" of {c['n_scenes']}" if c.get("n_scenes") else ""))
+        if c.get("scene") is not None:  # named as its files and the report's table name it
+            parts.append(f"scene_{c['scene']:02d}" + (f" ({c['n_scenes']} scenes)" if c.get("n_scenes") else ""))
         parts.append(c.get("robot") or robot_label(self.scene))
         if c.get("method"):
             parts.append(str(c["method"]))
@@ -319,13 +326,16 @@ class VideoRenderer:
         if not self.annotate:
             return frame
         if self._annotator is None:
-            self._annotator = Annotator(self.width, self.height, self.caption_text(), len(self._via) > 0)
+            self._annotator = Annotator(self.width, self.height, self.caption_text(), len(self._via) > 0,
+                                        with_goal=self._goal is not None)
         return self._annotator(frame, self._t, verdict)
 
     # -- overlays -----------------------------------------------------------------------
     def set_paths(self, planned: np.ndarray, via_targets: np.ndarray | None = None,
-                  via_windows: Sequence[tuple[float, float]] = (), tolerance: float = 0.01) -> None:
-        """Planned path (T, 3) and via targets (k, 3), base frame, with their time windows."""
+                  via_windows: Sequence[tuple[float, float]] = (), tolerance: float = 0.01,
+                  goal: np.ndarray | None = None) -> None:
+        """Planned path (T, 3), via targets (k, 3) with their time windows and the goal (3,), base frame."""
+        self._goal = None if goal is None else np.asarray(goal, float).reshape(3)
         self._planned = np.asarray(planned, float).reshape(-1, 3)
         self._via = np.zeros((0, 3)) if via_targets is None else np.asarray(via_targets, float).reshape(-1, 3)
         self._windows = list(via_windows)
@@ -399,6 +409,9 @@ class VideoRenderer:
                                    VIA_MISS_RGBA)
                 if g is not None:
                     self._overlay_via.append(g)
+            if self._goal is not None:  # where the motion must end, within the goal tolerance
+                self._add_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [max(self._tolerance, VIA_MIN_RADIUS), 0, 0], self._goal,
+                               GOAL_RGBA)
             self._overlay_static = scn.ngeom - base
         for g, hit in zip(self._overlay_via, self._via_hit):
             g.rgba[:] = VIA_HIT_RGBA if hit else VIA_MISS_RGBA
@@ -502,6 +515,17 @@ class VideoRenderer:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _camera(scene: Scene, camera: "str | CameraPose") -> "int | mujoco.MjvCamera":
+    """The id of a named camera of ``scene``, or a free :class:`mujoco.MjvCamera` at ``camera``'s pose."""
+    if not isinstance(camera, CameraPose):
+        return scene.camera_id(camera)
+    free = mujoco.MjvCamera()
+    free.type = mujoco.mjtCamera.mjCAMERA_FREE
+    free.azimuth, free.elevation, free.distance = camera.azimuth, camera.elevation, camera.distance
+    free.lookat[:] = camera.lookat
+    return free
 
 
 def _encoder_error(path: Path, exc: BaseException) -> Exception:

@@ -12,9 +12,9 @@ module                    what it holds
 
 from __future__ import annotations
 
-from sim.scene.arena import CAMERAS
+from sim.scene.arena import CAMERAS, CameraPose, parse_camera
 from sim.scene.cache import SceneCache
 from sim.scene.frames import TaskFrame
 from sim.scene.scene import Scene
 
-__all__ = ["CAMERAS", "Scene", "SceneCache", "TaskFrame"]
+__all__ = ["CAMERAS", "CameraPose", "parse_camera", "Scene", "SceneCache", "TaskFrame"]

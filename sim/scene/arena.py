@@ -16,12 +16,16 @@ not itself.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 from dm_control import mjcf
 
+from sim.exceptions import UnknownCameraError
 from sim.robot.model import Robot
 
-__all__ = ["build_arena", "look_at_axes", "CAMERAS", "TABLE_X", "TABLE_Y", "TABLE_THICKNESS", "FLOOR_Z",
+__all__ = ["build_arena", "look_at_axes", "CameraPose", "parse_camera", "CAMERAS", "TABLE_X", "TABLE_Y", "TABLE_THICKNESS", "FLOOR_Z",
            "WORLD_CONTYPE", "WORLD_CONAFFINITY"]
 
 #: Table-top extent in the base frame (m): x range, y range; the top is z = 0.
@@ -95,3 +99,58 @@ def build_arena(robot: Robot, timestep: float = 0.002) -> mjcf.RootElement:
         wb.add("camera", name=name, pos=list(pos), xyaxes=look_at_axes(pos, target), fovy=45)
     wb.attach(robot.mjcf_model)
     return arena
+
+
+#: Where a free camera looks by default: the middle of the skills' workspace (base frame, m).
+WORKSPACE_CENTRE = (0.5, 0.0, 0.15)
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """A free camera, as MuJoCo's viewer places one (``mjvCamera``): it looks at ``lookat`` (base
+    frame, m) from ``distance`` m away, turned ``azimuth`` degrees about the vertical and tilted
+    ``elevation`` degrees (negative: looking down), MuJoCo's own convention for both angles.
+
+    >>> CameraPose.parse("150,-25,1.8").lookat
+    (0.5, 0.0, 0.15)
+    """
+
+    azimuth: float
+    elevation: float
+    distance: float
+    lookat: tuple[float, float, float] = WORKSPACE_CENTRE
+
+    def __post_init__(self) -> None:
+        values = (self.azimuth, self.elevation, self.distance, *self.lookat)
+        if len(self.lookat) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            raise UnknownCameraError(f"a camera pose is azimuth, elevation, distance and a 3-D look-at point, all "
+                                     f"finite numbers; got {self}")
+        if not 0.05 <= self.distance <= 20.0:
+            raise UnknownCameraError(f"a camera's distance must be between 0.05 and 20 m, got {self.distance}")
+        if not -90.0 <= self.elevation <= 90.0:
+            raise UnknownCameraError(f"a camera's elevation must be between -90 and 90 degrees, got {self.elevation}")
+
+    @classmethod
+    def parse(cls, text: str) -> "CameraPose":
+        """``azimuth,elevation,distance[,x,y,z]`` (degrees, degrees, m; the look-at point in m)."""
+        parts = [p.strip() for p in str(text).split(",")]
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            values = []
+        if len(values) not in (3, 6):
+            raise UnknownCameraError(f"a camera pose is azimuth,elevation,distance[,x,y,z] (degrees, degrees, m), "
+                                     f"got {text!r}")
+        return cls(*values[:3], lookat=tuple(values[3:]) if len(values) == 6 else WORKSPACE_CENTRE)
+
+
+def parse_camera(text: "str | CameraPose") -> "str | CameraPose":
+    """A named camera (:data:`CAMERAS`) or a :class:`CameraPose` from ``azimuth,elevation,distance[,x,y,z]``."""
+    if isinstance(text, CameraPose):
+        return text
+    if text in CAMERAS:
+        return text
+    if "," in str(text):
+        return CameraPose.parse(text)
+    raise UnknownCameraError(f"unknown camera {text!r}; choose from {', '.join(CAMERAS)}, or give a pose "
+                             "azimuth,elevation,distance[,x,y,z]")
