@@ -43,7 +43,7 @@ from sim.control.tracker import Rollout, Tracker, TrackerConfig
 from sim.control.trajectory import TimedTrajectory, validate_trajectory
 from sim.exceptions import InvalidViaNodesError, SimInputError
 from sim.report.traces import trace_arrays
-from sim.report.video import VideoRenderer
+from sim.report.video import DEFAULT_SAMPLES, VideoRenderer
 from sim.robot.adapters import RobotAdapter
 from sim.scene.arena import CameraPose
 from sim.scene.cache import SceneCache
@@ -73,6 +73,8 @@ class RolloutSettings:
             view that shows its contacts).
         width, height, fps: the video's format (even pixel counts, at least 16; frames per
             second of simulated time).
+        antialias: the video's multisample anti-aliasing (0, the default, renders 2.5x faster in
+            software OpenGL; 4 smooths edges; see :class:`~sim.report.video.VideoRenderer`).
     """
 
     robot: "str | Path | RobotAdapter | None" = None
@@ -82,6 +84,7 @@ class RolloutSettings:
     width: int = 640
     height: int = 480
     fps: int = 30
+    antialias: int = DEFAULT_SAMPLES
 
     def __post_init__(self) -> None:
         if self.limits is None:  # None: the defaults, as everywhere a setting may be left out
@@ -98,6 +101,8 @@ class RolloutSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise SimInputError(f"{name} must be a positive whole number, got {value!r}")
+        if isinstance(self.antialias, bool) or not isinstance(self.antialias, int) or not 0 <= self.antialias <= 16:
+            raise SimInputError(f"antialias must be a whole number of samples, 0 to 16, got {self.antialias!r}")
 
     def with_via_tolerance(self, tolerance: float) -> "RolloutSettings":
         """These settings with the via points' hit tolerance ``tolerance`` (m)."""
@@ -203,7 +208,7 @@ class Simulator:
             if not isinstance(camera, CameraPose):
                 scene.camera_id(camera)  # bad camera: fail before simulating
             renderer = VideoRenderer(scene, film.path, width=settings.width, height=settings.height, fps=settings.fps,
-                                     camera=camera)
+                                     camera=camera, samples=settings.antialias)
         tracker = self._tracker(scene, settings)
         timed_base = TimedTrajectory(layout.frame.to_base(X), timed_skill.duration)
         monitor = layout.monitor(scene)

@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             from mccb.evaluation.plots import write_figures
 
             with out.staging() as staging:
-                write_figures(results, scores, args.protocol, staging)
+                write_figures(results, scores, args.protocol, staging, workers)  # side by side on the pool
         wall = time.perf_counter() - t0
         text = report.summary_markdown(rows, results, args.protocol, wall, workers, mccb.__version__)
         out.write_text("summary.md", text)  # the summary last: it vouches for the files beside it

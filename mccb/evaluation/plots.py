@@ -23,6 +23,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from mccb.evaluation.protocol import METHODS, Score, SkillResult, metric_names, via_nodes_of
 from mccb.evaluation.report import method_label, metric_label
+from mccb.parallel import run_ordered
 from mccb.scoring import METRICS
 
 __all__ = ["boxplot_figure", "lasa_figure", "rail_figure", "write_figures", "BOX_METRICS_EXCLUDED"]
@@ -129,19 +130,29 @@ def rail_figure(result: SkillResult, protocol: str, path: Path, dpi: int = 80) -
     _save(fig, path, dpi)
 
 
-def write_figures(results: Sequence[SkillResult], scores: Sequence[Score], protocol: str, out: Path) -> list[Path]:
-    """Write ``<dataset>_boxplots.png`` and ``<dataset>_qualitative.png`` per dataset; returns the paths."""
-    written = []
-    datasets = list(dict.fromkeys(r.task.dataset for r in results))
-    for dataset in datasets:
-        path = out / f"{dataset}_boxplots.png"
-        boxplot_figure(dataset, scores, protocol, path)
-        written.append(path)
-        path = out / f"{dataset}_qualitative.png"
+def _draw(job: tuple) -> str:
+    """One figure of :func:`write_figures` (a module-level function: a pool task)."""
+    kind, dataset, payload, protocol, path = job
+    if kind == "boxplots":
+        boxplot_figure(dataset, payload, protocol, Path(path))
+    elif dataset == "lasa":
+        lasa_figure(payload, protocol, Path(path))
+    else:
+        rail_figure(payload[0], protocol, Path(path))
+    return path
+
+
+def write_figures(results: Sequence[SkillResult], scores: Sequence[Score], protocol: str, out: Path,
+                  workers: int = 1) -> list[Path]:
+    """Write ``<dataset>_boxplots.png`` and ``<dataset>_qualitative.png`` per dataset; returns the paths.
+
+    The figures are drawn on ``workers`` processes side by side (:func:`mccb.parallel.run_ordered`):
+    the same files as drawn one after the other here, in a fraction of the wall time.
+    """
+    jobs = []
+    for dataset in dict.fromkeys(r.task.dataset for r in results):
+        mine = [sc for sc in scores if sc.dataset == dataset]
         subset = [r for r in results if r.task.dataset == dataset]
-        if dataset == "lasa":
-            lasa_figure(subset, protocol, path)
-        else:
-            rail_figure(subset[0], protocol, path)
-        written.append(path)
-    return written
+        jobs.append(("boxplots", dataset, mine, protocol, str(out / f"{dataset}_boxplots.png")))
+        jobs.append(("qualitative", dataset, subset, protocol, str(out / f"{dataset}_qualitative.png")))
+    return [Path(p) for p in run_ordered(_draw, jobs, workers)]

@@ -69,6 +69,8 @@ VIA_MIN_RADIUS = 0.012
 LINE_WIDTH_PX = 2.0
 #: At most this many segments of the achieved path are drawn.
 MAX_PATH_SEGMENTS = 600
+#: Multisample anti-aliasing of a video's frames (see :class:`VideoRenderer`).
+DEFAULT_SAMPLES = 0
 #: Seconds the last frame is held at the end of a video, showing the verdict.
 VERDICT_HOLD_S = 1.0
 PASS_RGB = (25, 135, 60)
@@ -274,10 +276,15 @@ class VideoRenderer:
             ``1/fps`` seconds of simulated time.
         camera: a camera name of the scene, or a :class:`~sim.scene.arena.CameraPose` (a free camera).
         annotate: draw the caption, legend and verdict (:class:`Annotator`) on the frames.
+        samples: multisample anti-aliasing of the offscreen frames (MuJoCo's ``offsamples``); the
+            default 0 renders 2.5x faster in software OpenGL (llvmpipe: 23 against 55-67 ms a
+            640x480 frame, measured side by side), at the cost of slightly jagged edges, which the
+            video's compression softens; 4 is MuJoCo's own default.
     """
 
     def __init__(self, scene: Scene, path: str | Path | None = None, *, width: int = 640,
-                 height: int = 480, fps: int = 30, camera: "str | CameraPose" = "front", annotate: bool = True):
+                 height: int = 480, fps: int = 30, camera: "str | CameraPose" = "front", annotate: bool = True,
+                 samples: int = DEFAULT_SAMPLES):
         if width < 16 or height < 16 or width % 2 or height % 2:
             raise SimInputError(f"video size must be even and at least 16x16 pixels, got {width}x{height}")
         if not (isinstance(fps, int) and fps > 0):
@@ -286,7 +293,14 @@ class VideoRenderer:
         self.camera_id = _camera(scene, camera)
         self.width, self.height, self.fps = width, height, fps
         self.path = None if path is None else Path(path)
-        self.renderer = make_renderer(scene.model, width, height)
+        if isinstance(samples, bool) or not isinstance(samples, int) or not 0 <= samples <= 16:
+            raise SimInputError(f"samples (the video's anti-aliasing) must be a whole number 0 to 16, got {samples!r}")
+        quality = scene.model.vis.quality
+        kept, quality.offsamples = quality.offsamples, samples  # read once, when the renderer's context is made
+        try:
+            self.renderer = make_renderer(scene.model, width, height)
+        finally:
+            quality.offsamples = kept
         self._writer = None
         self.frames_written = 0
         self._next_t = 0.0
