@@ -46,6 +46,7 @@ RUNNABLE = ("bash", "sh", "python")
 PYTHON_CHECKS = {
     "sim.track(": "assert result.success, result.report['checks']\n"
                   "import os; assert os.path.getsize('picking.mp4') > 10_000\n",
+    "sim.plan_scenes(": "assert len(verdicts) == 3 and all(v is True for v in verdicts.values()), verdicts\n",
     "mccb.preprocess(": "assert D.shape == (6, 100, 3) and X.shape == (100, 3)\n"
                         "assert X[:, 2].min() >= -1e-7\n"
                         "assert np.linalg.norm(np.diff(X, axis=0), axis=1).max() <= 0.02 + 1e-7\n"
