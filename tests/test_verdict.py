@@ -215,7 +215,7 @@ def test_run_and_benchmark_name_the_failed_checks(tmp_path, capsys):
                  "--limits", str(tight)])
     out = capsys.readouterr().out
     assert code == 1
-    row = out.splitlines().index(next(line for line in out.splitlines() if line.strip().startswith("0 ")))
+    row = out.splitlines().index(next(line for line in out.splitlines() if line.strip().startswith("scene_00 ")))
     assert " NO " in out.splitlines()[row]
     assert out.splitlines()[row + 1].strip().startswith("failed tracking_error:")
     report = json.loads((tmp_path / "run" / "report.json").read_text())
