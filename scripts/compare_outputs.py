@@ -7,7 +7,10 @@ declared an output change in ``tests/output_changes.md``), unpacks it into a tem
 :data:`COMMANDS` once with that tree's code and once with this tree's (the same interpreter and
 installed dependencies, each tree first on ``PYTHONPATH``), each in a fresh folder, and compares the
 files they wrote byte for byte. Timings are the one thing allowed to differ: the JSON keys and text
-patterns in :data:`TIMING_JSON_KEYS` and :data:`TIMING_PATTERNS` are masked first.
+patterns in :data:`TIMING_JSON_KEYS` and :data:`TIMING_PATTERNS` are masked first. So is the one
+environment fact that differs between the two trees, not their code: the git commit a result
+records (:data:`ENVIRONMENT_JSON_KEYS`; the baseline's tree is unpacked without its repository,
+so it records none, and this one records its checkout's).
 
 Usage::
 
@@ -32,7 +35,8 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-__all__ = ["COMMANDS", "FULL_COMMANDS", "baseline_revision", "export_tree", "run_commands", "compare_folders",
+__all__ = ["COMMANDS", "FULL_COMMANDS", "TIMING_JSON_KEYS", "ENVIRONMENT_JSON_KEYS", "baseline_revision", "export_tree",
+           "run_commands", "compare_folders",
            "main"]
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,6 +60,9 @@ FULL_COMMANDS: tuple[tuple[str, ...], ...] = COMMANDS + (
 )
 #: JSON keys whose values are wall times.
 TIMING_JSON_KEYS = frozenset({"timings_s", "wall_time_s", "seconds"})
+#: JSON keys whose values are the environment, not the code: the git checkout a result was computed
+#: in (``provenance.environment.git``, :func:`mccb.provenance.git_state`: commit and dirty flag).
+ENVIRONMENT_JSON_KEYS = frozenset({"git"})
 #: Text written with a wall time in it: the pattern, and what it is replaced by.
 TIMING_PATTERNS: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"[Ww]all time:? [0-9.]+ s"), "wall time <t> s"),
@@ -111,7 +118,8 @@ def run_commands(tree: Path, work: Path, commands=COMMANDS, env: dict | None = N
 
 def _mask_json(value):
     if isinstance(value, dict):
-        return {k: ("<t>" if k in TIMING_JSON_KEYS else _mask_json(v)) for k, v in value.items()}
+        return {k: ("<t>" if k in TIMING_JSON_KEYS else "<env>" if k in ENVIRONMENT_JSON_KEYS else _mask_json(v))
+                for k, v in value.items()}
     if isinstance(value, list):
         return [_mask_json(v) for v in value]
     return value

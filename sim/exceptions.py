@@ -19,6 +19,9 @@ exception                               raised when
 :class:`InvalidLimitsError`             a verdict limit or limits file is not valid
 :class:`RobotModelError`                a robot model is missing, unreadable or lacks a part
 :class:`RenderingUnavailableError`      no offscreen OpenGL (EGL, OSMesa) could start
+:class:`ResultsFolderError`             a folder given as results (``mccb compare``, ``--baseline``) is no
+                                        run or benchmark output, or a file in it is missing or malformed
+:class:`NotComparableError`             two results are of other scenes, limits or robots (``mccb compare``)
 ======================================  =====================================================
 
 ``sim.exceptions.InvalidInputError``, the older name of :class:`SimInputError` (which shared its
@@ -34,7 +37,7 @@ from mccb.exceptions import MCCBError
 
 __all__ = ["SimError", "SimInputError", "InvalidTrajectoryError", "InvalidViaNodesError", "UnknownSkillError",
            "UnknownCameraError", "InvalidLayoutError", "InvalidLimitsError", "RobotModelError",
-           "RenderingUnavailableError"]
+           "RenderingUnavailableError", "ResultsFolderError", "NotComparableError"]
 
 
 class SimError(MCCBError):
@@ -75,6 +78,14 @@ class RobotModelError(SimInputError):
 
 class RenderingUnavailableError(SimError, RuntimeError):
     """No offscreen OpenGL backend (EGL or OSMesa) could be started."""
+
+
+class ResultsFolderError(SimInputError):
+    """A folder given as results is not a run or benchmark output, or a file in it is missing or malformed."""
+
+
+class NotComparableError(SimInputError):
+    """Two results ran other scenes (seed, scene count, placement), limits, robots, skills or methods."""
 
 
 def __getattr__(name: str):

@@ -130,12 +130,15 @@ def test_the_wheel_works_from_any_directory(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(target)}
     code = ("import mccb, sim.robot.assets, pathlib, sys; from mccb.cli import commands; "
             f"assert pathlib.Path(mccb.__file__).is_relative_to({str(target)!r}), mccb.__file__; "
-            "print(sorted(' '.join(w) for w in commands())); print(mccb.__version__)")
+            "print(sorted(' '.join(w) for w in commands())); print(mccb.__version__); "
+            "import mccb.provenance; print(mccb.provenance.environment()['git'])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=elsewhere, env=env,
                          timeout=120)
     assert out.returncode == 0, out.stderr
-    listed, version = out.stdout.strip().splitlines()
-    assert listed == "['benchmark sim', 'evaluate', 'reproduce', 'run', 'sim demonstrate', 'sim scene', 'sim track']"
+    listed, version, git = out.stdout.strip().splitlines()
+    assert listed == ("['benchmark sim', 'compare', 'evaluate', 'reproduce', 'run', 'sim demonstrate', 'sim scene', "
+                      "'sim track']")
+    assert git == "None"  # an installed wheel is no checkout: its results record no commit
     assert version == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert list(target.glob("sim/assets/*.xml")) and list(target.glob("sim/data/*_demos.mat"))
     assert list(target.glob("*.dist-info/entry_points.txt"))

@@ -18,7 +18,7 @@ from mccb.progress import progress
 from sim.exceptions import SimError
 
 __all__ = ["import_simulator", "skill_names", "skill_type", "add_skill", "progress_bar", "add_robot", "add_limits",
-           "limits_of", "add_executor", "executor_of", "rollout_of", "check_camera", "CAMERA_HELP"]
+           "limits_of", "add_executor", "executor_of", "rollout_of", "check_camera", "CAMERA_HELP", "add_gate"]
 
 
 def import_simulator():
@@ -118,3 +118,20 @@ def rollout_of(args: argparse.Namespace, **video_format: int):
 
     return RolloutSettings(robot=getattr(args, "robot", None), limits=limits_of(args),
                            camera=getattr(args, "camera", None), **video_format)
+
+
+def add_gate(parser: argparse.ArgumentParser, what: str = "run folder (mccb run)") -> None:
+    """``--baseline DIR``, ``--allow-different`` and ``--junit FILE`` (:mod:`sim.jobs.regression`): a job as a CI gate."""
+    parser.add_argument("--baseline", default=None, metavar="DIR",
+                        help=f"an earlier {what} to compare with after this one, as mccb compare does: exit 1 when "
+                             "a scene that passed there fails now, 0 otherwise. The same --seed gives the same "
+                             "scenes, so a scene that passed before and fails now is a regression, not another "
+                             "draw; the seed, scene count, limits, robot and skills must be the baseline's (exit 2 "
+                             "before anything runs, naming what differs)")
+    parser.add_argument("--allow-different", action="store_true",
+                        help="with --baseline: compare even when the seed, scene count, limits, robot or skills "
+                             "differ (then a cell regressed when its success rate dropped)")
+    parser.add_argument("--junit", default=None, metavar="FILE",
+                        help="also write a JUnit XML report for CI dashboards: one testcase per scene (classname "
+                             "skill.method[robot], name scene_XX), a failure naming the failed checks with value "
+                             "and limit")

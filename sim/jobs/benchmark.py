@@ -10,8 +10,12 @@ weightings of MCCB (``cartesian``, ``tangent``, ``laplacian``, ``uniform``,
 (goal-conditioned; via points not enforced, but scored).
 
 Outputs ``benchmark.csv`` (``source,skill,method,scenes,success_rate,via_hit_rate,
-mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``) and
-``benchmark.md`` (success rate, and which of the verdict's checks fails most per method).
+mean_goal_error_m,mean_tracking_rmse_m,most_failed_check,most_failed_count``),
+``benchmark.md`` (success rate, and which of the verdict's checks fails most per method) and
+``benchmark.json`` (schema ``mccb.sim.benchmark/1``: ``source``, ``skills``, ``methods``,
+``n_scenes``, ``seed``, the same ``rows``, the job's ``provenance`` -- seed, scenes, placement,
+limits, robot and its model files' hash, the code's versions, :mod:`sim.jobs.provenance` -- and
+``wall_time_s``), which ``mccb compare`` reads with the cells' scene reports.
 Success is the verdict (:mod:`sim.verdict.checks`): every check passed. The fits (one task per
 (skill, method)) and then the scenes (one task each) run on a local process pool or
 on Ray (:mod:`mccb.parallel`); results do not depend on either, nor on the number
@@ -20,6 +24,8 @@ of workers.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -36,17 +42,20 @@ from mccb.tables import markdown_table as _markdown_table, write_csv
 from sim.api import RolloutSettings, Video
 from sim.jobs.budget import check_budget
 from sim.jobs.config import BenchmarkConfig
-from sim.jobs.demonstrations import load_demonstrations
+from sim.jobs.demonstrations import embedded_path, load_demonstrations
 from sim.jobs.planning import PlannedScene, plan_scenes, planned_tasks
+from sim.jobs.provenance import demonstrations_data, job_provenance
 from sim.jobs.worker import make_sim_executor, run_scenes
-from sim.report.files import CELLS_DIR, save_demonstrations, save_scene, scene_files, scene_record
+from sim.report.files import (BENCHMARK_JSON, BENCHMARK_SCHEMA, CELLS_DIR, save_demonstrations, save_scene,
+                              scene_files, scene_record)
 from sim.report.html import write_benchmark_report
+from sim.report.junit import SceneCases
 from sim.robot.adapters import resolve_robot
 from sim.skills import layout_class
 from sim.verdict.checks import most_failed
 
-__all__ = ["METHODS", "benchmark", "validate", "estimate_seconds", "BenchmarkRow", "BenchmarkConfig", "write_tables",
-           "markdown_table", "write_report", "run", "COLUMNS"]
+__all__ = ["METHODS", "benchmark", "validate", "estimate_seconds", "BenchmarkRow", "BenchmarkConfig", "BenchmarkRun",
+           "write_tables", "markdown_table", "write_report", "write_json", "run", "COLUMNS"]
 
 COLUMNS = ("source", "skill", "method", "scenes", "success_rate", "via_hit_rate", "mean_goal_error_m",
            "mean_tracking_rmse_m", "most_failed_check", "most_failed_count")
@@ -147,6 +156,12 @@ def benchmark(config: BenchmarkConfig | None = None, *, executor: Executor | Non
     """
     if config is None or deprecated:
         config, executor = _deprecated_config(config, executor, deprecated)
+    return _benchmark(config, executor, on_done, out)[0]
+
+
+def _benchmark(config: BenchmarkConfig, executor: Executor | None, on_done: Callable[[BenchmarkRow], None] | None,
+               out: str | Path | None) -> tuple[list[BenchmarkRow], list[list[dict]], list[list[float]]]:
+    """:func:`benchmark`'s rows, and every scene's report and rollout time by (skill, method)."""
     if executor is None:
         validate(config)
     else:
@@ -163,10 +178,11 @@ def benchmark(config: BenchmarkConfig | None = None, *, executor: Executor | Non
         flat = [scene.task for _, scenes in fitted for scene in scenes]
         left = [n] * len(pairs)
         reports: list[list[dict | None]] = [[None] * n for _ in pairs]
+        seconds: list[list[float]] = [[0.0] * n for _ in pairs]
 
         def done(i: int, outcome) -> None:
             p, k = divmod(i, n)
-            reports[p][k] = outcome.report
+            reports[p][k], seconds[p][k] = outcome.report, outcome.seconds
             left[p] -= 1
             if left[p] == 0 and on_done is not None:
                 on_done(_row(config.source, *pairs[p], reports[p]))
@@ -177,7 +193,8 @@ def benchmark(config: BenchmarkConfig | None = None, *, executor: Executor | Non
     finally:
         if executor is None:
             pool.close()
-    return [_row(config.source, s, m, r) for (s, m), r in zip(pairs, reports)]
+    rows = [_row(config.source, s, m, r) for (s, m), r in zip(pairs, reports)]
+    return rows, reports, seconds  # type: ignore[return-value]
 
 
 def _write_cells(out: Path, pool: Executor, config: BenchmarkConfig, fitted, reports) -> None:
@@ -274,12 +291,51 @@ def write_report(rows: Sequence[BenchmarkRow], out: Path, wall_time_s: float | N
                                          "folder": f"{CELLS_DIR}/{r.skill}/{r.method}"} for r in rows], wall_time_s)
 
 
-def run(out: Path, config: BenchmarkConfig, on_done: Callable[[BenchmarkRow], None] | None = None
-        ) -> tuple[list[BenchmarkRow], float]:
-    """Benchmark and write the tables and report.html into the plain folder ``out``; returns rows and wall time."""
+@dataclass(frozen=True)
+class BenchmarkRun:
+    """What :func:`run` did: the rows, every scene's report and rollout time, the wall time, the provenance.
+
+    It unpacks as ``rows, wall_s`` (what :func:`run` returned before it returned this).
+    """
+
+    rows: list[BenchmarkRow]
+    reports: list[list[dict[str, Any]]]
+    seconds: list[list[float]]
+    wall_s: float
+    provenance: dict[str, Any]
+
+    def __iter__(self):
+        return iter((self.rows, self.wall_s))
+
+    def cases(self) -> list[SceneCases]:
+        """The scenes by (skill, method), for a JUnit report (:func:`sim.report.junit.write_junit`)."""
+        return [SceneCases(r.skill, r.method, reps, secs) for r, reps, secs in zip(self.rows, self.reports,
+                                                                                   self.seconds)]
+
+
+def write_json(rows: Sequence[BenchmarkRow], out: Path, config: BenchmarkConfig, provenance: dict[str, Any],
+               wall_time_s: float | None = None) -> Path:
+    """Write ``out/benchmark.json`` (schema ``mccb.sim.benchmark/1``, see the module doc)."""
+    data = {"schema": BENCHMARK_SCHEMA, "source": config.source, "skills": list(config.skills),
+            "methods": list(config.methods), "n_scenes": config.n_scenes, "seed": config.seed,
+            "rows": [dataclasses.asdict(r) for r in rows], "provenance": provenance,
+            "wall_time_s": None if wall_time_s is None else round(wall_time_s, 3)}
+    path = Path(out) / BENCHMARK_JSON
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1) + "\n")
+    return path
+
+
+def run(out: Path, config: BenchmarkConfig, on_done: Callable[[BenchmarkRow], None] | None = None) -> BenchmarkRun:
+    """Benchmark and write the tables, ``benchmark.json`` and report.html into the plain folder ``out``."""
     t0 = time.perf_counter()
-    rows = benchmark(config, on_done=on_done, out=out)
+    # the provenance first: its robot's files are hashed before the work starts (a missing one fails now)
+    files = {s: _demos_path(s, config.source, config.rail_dir) or embedded_path(s) for s in config.skills}
+    provenance = job_provenance(seed=config.seed, n_scenes=config.n_scenes, placement=config.placement,
+                                rollout=config.rollout, data=demonstrations_data(files))
+    rows, reports, seconds = _benchmark(config, None, on_done, out)
     wall = time.perf_counter() - t0
     write_tables(rows, out, wall)
+    write_json(rows, out, config, provenance, wall)
     write_report(rows, out, wall)
-    return rows, wall
+    return BenchmarkRun(rows, reports, seconds, wall, provenance)

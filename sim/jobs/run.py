@@ -26,6 +26,9 @@ key                 meaning
 ``robot``           the robot adapter's name
 ``most_failed_check``  the check that failed in most scenes, or ``null``
 ``via_hit_rate``    fraction of via points hit over all scenes
+``provenance``      seed, scene count, placement, limits, tracker, the robot (adapter and a SHA-256
+                    of its model files) and the code (mccb's version and git commit, Python, the
+                    versions of mujoco, mink, dm_control, numpy): :mod:`sim.jobs.provenance`
 ``scenes``          per scene: ``seed``, ``layout``, ``table_bound_used``, and the
                     sim report (``mccb.sim.report/2``, see :mod:`sim.verdict.rollout_report`)
 ``timings_s``       ``demonstrate``/``load``, ``learn``, ``reproduce``, ``simulate`` (wall time of
@@ -53,19 +56,19 @@ from mccb.threads import single_threaded
 from sim.api import RolloutSettings, Video
 from sim.jobs.budget import check_budget
 from sim.jobs.config import RunConfig
-from sim.jobs.demonstrations import ENSEMBLE_DEMONSTRATIONS, N_NODES, DemonstrationSet, load_demonstrations
+from sim.jobs.demonstrations import (ENSEMBLE_DEMONSTRATIONS, N_NODES, DemonstrationSet, embedded_path,
+                                     load_demonstrations)
 from sim.jobs.planning import TABLE_CLEARANCE, plan_scenes, planned_tasks, reproduce_in_scene
+from sim.jobs.provenance import demonstrations_data, job_provenance
 from sim.jobs.worker import make_sim_executor, run_scenes
 from sim.report import figures
-from sim.report.files import page_files, save_demonstrations, save_scene, scene_files, scene_record
+from sim.report.files import RUN_SCHEMA, page_files, save_demonstrations, save_scene, scene_files, scene_record
 from sim.report.html import MAX_SCENE_FIGURES, run_figures, write_run_report
 from sim.skills.variations import Placement
 from sim.verdict.checks import format_failed, most_failed
 
 __all__ = ["learn_skill", "reproduce_in_scene", "run_skill", "RunResult", "RunConfig", "summary_table",
            "TABLE_CLEARANCE", "RUN_SCHEMA"]
-
-RUN_SCHEMA = "mccb.sim.run/1"
 
 
 def learn_skill(demos: DemonstrationSet, weights: str | Sequence[float] = "mccb", random_state: int = 0,
@@ -91,6 +94,8 @@ class RunResult:
     out: Path
     #: The run's ``report.html`` (:mod:`sim.report.html`).
     html: Path | None = None
+    #: Each scene's rollout time in its worker (s), for a JUnit report (:mod:`sim.report.junit`).
+    scene_seconds: tuple[float, ...] = ()
 
     @property
     def success_rate(self) -> float:
@@ -123,6 +128,11 @@ def run_skill(config: RunConfig | str, *, executor: Executor | None = None,
     data = load_demonstrations(config.skill, config.demos)  # validates the skill and the file first
     check_budget(data.duration, config.n_scenes,
                  what="--scenes" if config.demos is None else f"--scenes with {config.demos}")
+    # before the work starts: the robot's model files are found and hashed (a missing one fails here)
+    provenance = job_provenance(seed=config.seed, n_scenes=config.n_scenes, placement=config.placement,
+                                rollout=config.rollout, data=demonstrations_data(
+                                    {config.skill: embedded_path(config.skill) if config.demos is None
+                                     else config.demos}))
     # report.html, its figures, demonstrations.npy and the per-scene JSON and traces it reads
     planned = ["report.json", "skill.npz", *(scene_files(k)["video"] for k in config.filmed),
                *page_files(config.n_scenes)]
@@ -132,14 +142,15 @@ def run_skill(config: RunConfig | str, *, executor: Executor | None = None,
                    inputs=[] if config.demos is None else [config.demos]) as folder:
         own = make_sim_executor(config.executor) if executor is None else nullcontext(executor)
         with own as pool:  # our own pool is closed at the end, also on an error or Ctrl-C
-            report, drawn, drawn_run = _run_in(folder, config, data, pool, say, bar, t_start)
+            report, drawn, drawn_run, seconds = _run_in(folder, config, data, pool, say, bar, t_start, provenance)
         # after report.json: reads the scenes' files
         html = write_run_report(folder, report, drawn_figures=drawn, drawn_run=drawn_run)
-    return RunResult(report=report, out=folder.out, html=html)
+    return RunResult(report=report, out=folder.out, html=html, scene_seconds=seconds)
 
 
 def _run_in(folder: RunFolder, config: RunConfig, data: DemonstrationSet, pool: Executor,
-            say: Callable[[str], None], bar: Callable[[int], Any] | None, t_start: float):
+            say: Callable[[str], None], bar: Callable[[int], Any] | None, t_start: float,
+            provenance: dict[str, Any]):
     t_loaded = time.perf_counter()
     say(f"{config.skill}: {len(data.raw)} demonstrations from {data.source}; learning MCCB "
         f"(via nodes {data.via_nodes})")
@@ -189,15 +200,16 @@ def _run_in(folder: RunFolder, config: RunConfig, data: DemonstrationSet, pool: 
     report = _report(config, data, model, scenes, videos, {
         "load": round(t_loaded - t_start, 3), "learn": round(t_learned - t_loaded, 3),
         "reproduce": round(t_reproduce, 3), "simulate": round(t_sim, 3),
-        "total": round(time.perf_counter() - t_start, 3)})
+        "total": round(time.perf_counter() - t_start, 3)}, provenance)
     folder.write_text("report.json", json.dumps(report, indent=1) + "\n")
     # report.html's run-wide figures, drawn side by side on the pool (the same bytes as drawn here)
     drawn_run = run_figures(report, np.asarray(data.D, float), pool)
-    return report, {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}, drawn_run
+    figures_of = {k: o.figures for k, o in enumerate(outcomes) if o.figures is not None}
+    return report, figures_of, drawn_run, tuple(o.seconds for o in outcomes)
 
 
 def _report(config: RunConfig, data: DemonstrationSet, model: Any, scenes: list[dict[str, Any]],
-            videos: list[str], timings: dict[str, float]) -> dict[str, Any]:
+            videos: list[str], timings: dict[str, float], provenance: dict[str, Any]) -> dict[str, Any]:
     """``report.json`` (schema ``mccb.sim.run/1``, see the module doc)."""
     vias = [v["hit"] for s in scenes for v in s["report"]["via_points"]]
     return {
@@ -222,6 +234,7 @@ def _report(config: RunConfig, data: DemonstrationSet, model: Any, scenes: list[
         "robot": scenes[0]["report"]["robot"],  # mccb.sim.report/2: the verdict's checks
         "most_failed_check": most_failed([s["report"] for s in scenes])[0],
         "via_hit_rate": float(np.mean(vias)) if vias else None,
+        "provenance": provenance,
         "scenes": scenes,
         "videos": sorted(videos),
         "timings_s": timings,

@@ -8,6 +8,8 @@ module                      what it holds
 :mod:`~sim.report.figures`  the figures (matplotlib, Agg): paths, via points, weights, time
 :mod:`~sim.report.html`     ``report.html`` of a run and of a benchmark
 :mod:`~sim.report.video`    :class:`VideoRenderer`: offscreen MuJoCo rendering to MP4
+:mod:`~sim.report.junit`    scene verdicts as JUnit XML, for CI dashboards
+:mod:`~sim.report.compare`  two results read back and compared: ``mccb compare``
 ==========================  ===========================================================
 """
 

@@ -27,7 +27,8 @@ from mccb.output import atomic_path, write_text
 from sim.report.traces import encode_trace
 
 __all__ = ["OutputFolder", "output_folder", "scene_files", "page_files", "scene_record", "save_demonstrations",
-           "save_scene", "REPORT_NAME", "DEMOS_NAME", "FIGURE_NAMES", "CELLS_DIR"]
+           "save_scene", "REPORT_NAME", "DEMOS_NAME", "FIGURE_NAMES", "CELLS_DIR", "RUN_JSON", "RUN_SCHEMA",
+           "BENCHMARK_JSON", "BENCHMARK_CSV", "BENCHMARK_SCHEMA"]
 
 #: The run's page.
 REPORT_NAME = "report.html"
@@ -37,6 +38,14 @@ DEMOS_NAME = "demonstrations.npy"
 FIGURE_NAMES = ("fig_paths.png", "fig_via.png", "fig_weights.png")
 #: Folder of a benchmark's per-(skill, method) results, under its output folder.
 CELLS_DIR = "cells"
+#: A run's report (``mccb run``; :mod:`sim.jobs.run`) and its schema.
+RUN_JSON = "report.json"
+RUN_SCHEMA = "mccb.sim.run/1"
+#: A benchmark's tables (``mccb benchmark sim``; :mod:`sim.jobs.benchmark`): the rows and the
+#: job's provenance as JSON (and its schema), the rows as CSV.
+BENCHMARK_JSON = "benchmark.json"
+BENCHMARK_CSV = "benchmark.csv"
+BENCHMARK_SCHEMA = "mccb.sim.benchmark/1"
 
 
 class OutputFolder:

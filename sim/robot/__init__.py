@@ -9,6 +9,8 @@ module                    what it holds
 :mod:`~sim.robot.model`     :func:`load_robot`: an MJCF prepared for a scene (servos, tool
                           site, contact bits), and :class:`RobotSpec`, the names it found
 :mod:`~sim.robot.assets`    the MJCF files shipped in the package
+:mod:`~sim.robot.fingerprint`  :func:`fingerprint`: a robot's adapter and a SHA-256 of its
+                          model files (MJCF, hand, meshes, textures), for provenance
 ========================  ==============================================================
 
 >>> from sim.robot import load_robot
