@@ -23,7 +23,9 @@ How the README is run (the rules a README edit has to keep):
   methods and datasets, and fewer video frames (``--fps 5``): the same code paths, less of them.
 * **Shell blocks** (``bash``/``sh``) run with ``bash -euo pipefail``: every command must
   exit 0. **Python blocks** run each in a fresh interpreter, so each must define what it
-  uses; a few get a check of what they promise appended (:data:`PYTHON_CHECKS`).
+  uses; a few get a check of what they promise appended (:data:`PYTHON_CHECKS`). A Python
+  block that defines a ``def test_...`` function is a pytest file (a lab's CI): it is saved
+  as ``test_readme_block_N.py`` and run by ``python -m pytest``, every test passing.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ README = ROOT / "README.md"
 FENCE = re.compile(r"(?:<!-- readme-test: (?P<rules>.*?) -->\s*\n)?```(?P<lang>[a-z]*)\n(?P<body>.*?)```", re.S)
 RULE = re.compile(r'"([^"]+)"\s*->\s*"([^"]*)"|\'([^\']+)\'\s*->\s*\'([^\']*)\'')
 RUNNABLE = ("bash", "sh", "python")
+#: A Python block that is a pytest file (run by pytest, not as a script).
+PYTEST_FILE = re.compile(r"^def test_", re.M)
 #: Checks appended to the Python block containing the key: what the README says it gives.
 PYTHON_CHECKS = {
     "sim.track(": "assert result.success, result.report['checks']\n"
@@ -85,7 +89,7 @@ def test_the_readme_has_its_blocks_and_every_command_runs_from_the_venv():
     shell = [c for b in blocks if b["lang"] != "python" for c in _commands(b["body"])]
     assert ".venv/bin/mccb --version" in shell
     for needle in ("mccb sim scene", "mccb reproduce runs/picking/skill.npz --targets scene.json --out traj.npy",
-                   "mccb sim track traj.npy", "mccb evaluate", "mccb run", "mccb benchmark sim"):
+                   "mccb sim track traj.npy", "mccb evaluate", "mccb run", "mccb benchmark sim", "mccb compare"):
         assert any(needle in c for c in shell), needle
     for c in shell:  # one convention everywhere: the venv's programs, from the repository root
         for part in re.split(r"&&|\|\||;|\|", c):
@@ -176,7 +180,11 @@ def test_every_block_after_the_quick_start_runs_as_printed(tmp_path, rail_or_non
         if rail_or_none is None and _needs_rail(body):
             left_out.append(f"{i} ({block['section']})")
             continue
-        if block["lang"] == "python":
+        if block["lang"] == "python" and PYTEST_FILE.search(body):
+            script = repo / f"test_readme_block_{i}.py"
+            script.write_text(body)
+            _run([".venv/bin/python", "-m", "pytest", "-q", "-p", "no:cacheprovider", script.name], repo, env, where)
+        elif block["lang"] == "python":
             checks = "".join(c for key, c in PYTHON_CHECKS.items() if key in body)
             script = repo / f".readme_block_{i}.py"
             script.write_text(body + "\n" + checks)
@@ -195,6 +203,10 @@ def test_every_block_after_the_quick_start_runs_as_printed(tmp_path, rail_or_non
     for v in targets["via"]:
         assert np.allclose(X[v["node"]], v["point"], atol=1e-9, rtol=0)
     assert (repo / "traj.mp4").stat().st_size > 10_000
+    import xml.etree.ElementTree as ET
+
+    cases = ET.parse(repo / "picking.xml").getroot().findall("./testsuite/testcase")  # --junit picking.xml
+    assert [c.get("name") for c in cases] == ["scene_00"] and cases[0].get("classname") == "picking.mccb[embedded]"
     if left_out:
         from conftest import RAIL_HINT
 

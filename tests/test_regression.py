@@ -1,4 +1,4 @@
-"""Regression tests on task success, as a lab's CI uses them: provenance, --baseline, mccb compare, JUnit.
+"""Regression tests on task success, as a lab's CI uses them: provenance, --baseline, mccb compare, JUnit, check_skill.
 
 The regression is a real one: the same six embedded pressing demonstrations, once at their
 recorded speed and once played four times faster (a lab re-recording its demonstrations in
@@ -25,8 +25,10 @@ import pytest
 import mccb
 from mccb.cli import main
 from sim.jobs.demonstrations import embedded_path
+from sim.jobs.testing import check_skill
 from sim.robot.adapters import DM_ROBOTICS_PANDA
 from sim.robot.fingerprint import fingerprint, model_files
+from sim.verdict.checks import CHECKS, Check, register
 from sim.verdict.limits import Limits
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -165,6 +167,30 @@ def test_junit_reports_read_as_pytests_own_do(runs, tmp_path):
                 assert "joint_velocity: " in results[0].message and "(limit 1.00x)" in results[0].message
             else:
                 assert results == []
+
+
+def test_check_skill_runs_the_baselines_scenes_and_names_what_failed(runs):
+    tmp, *_ = runs
+    # the learned skill of A, checked on A's scenes: the very verdicts mccb run wrote
+    same = check_skill("pressing", demos=tmp / "normal.npz", model=tmp / "A" / "skill.npz", baseline=tmp / "A",
+                       workers=1)
+    assert same.passed and (same.seed, same.n_scenes) == (0, 2)
+    assert list(same.reports) == [json.loads((tmp / "A" / f"scene_0{k}.json").read_text())["report"] for k in (0, 1)]
+    # a check registered after mccb compare was written is compared like the others
+    register(Check("velocity_margin", "x", "max_velocity_ratio", lambda r: 2 * r["max_joint_velocity_ratio"],
+                   "the arm kept half its joint speed in reserve"))
+    try:
+        fast = check_skill("pressing", demos=tmp / "fast.npz", model=tmp / "B" / "skill.npz", baseline=tmp / "A",
+                           workers=1)
+    finally:
+        CHECKS.pop("velocity_margin")
+    assert not fast.passed and fast.failed_scenes == (0, 1)
+    assert "regressed against the baseline" in fast.message and "--demos" in fast.message
+    for k in (0, 1):
+        line = next(l for l in fast.message.splitlines() if l.strip().startswith(f"scene_0{k}:"))
+        assert "velocity_margin: " in line and "joint_velocity: " in line
+    table = fast.comparison.text()
+    assert "| velocity_margin | not checked |" in table  # A's reports had no such check
 
 
 def test_benchmark_records_its_provenance_and_gates_on_a_baseline(runs, tmp_path):

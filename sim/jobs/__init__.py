@@ -12,6 +12,9 @@ module                           what it holds
 :mod:`~sim.jobs.run`             ``mccb run``: :func:`run_skill`
 :mod:`~sim.jobs.benchmark`       ``mccb benchmark sim``: :func:`benchmark`
 :mod:`~sim.jobs.demonstrator`    ``mccb sim demonstrate``: :class:`Demonstrator`
+:mod:`~sim.jobs.provenance`      :func:`job_provenance`: what a job's results were computed from
+:mod:`~sim.jobs.regression`      ``--baseline DIR`` and ``--junit FILE``: a job as a CI gate
+:mod:`~sim.jobs.testing`         :func:`check_skill`: a skill's scenes from a lab's own tests
 ===============================  =============================================================
 """
 
@@ -22,9 +25,12 @@ from sim.jobs.config import BenchmarkConfig, RunConfig
 from sim.jobs.demonstrations import DemonstrationSet, load_demonstrations
 from sim.jobs.demonstrator import Demonstrator
 from sim.jobs.planning import PlannedScene, SceneTargets, plan_scene, plan_scenes, reproduce_in_scene
+from sim.jobs.provenance import job_provenance
 from sim.jobs.run import RunResult, learn_skill, run_skill
+from sim.jobs.testing import SkillCheck, check_skill
 from sim.jobs.worker import SceneTask
 
 __all__ = ["RunConfig", "BenchmarkConfig", "run_skill", "RunResult", "benchmark", "BenchmarkRow",
            "load_demonstrations", "DemonstrationSet", "plan_scene", "plan_scenes", "SceneTargets", "PlannedScene",
-           "reproduce_in_scene", "learn_skill", "SceneTask", "Demonstrator"]
+           "reproduce_in_scene", "learn_skill", "SceneTask", "Demonstrator", "job_provenance", "check_skill",
+           "SkillCheck"]
