@@ -42,13 +42,14 @@ def test_the_core_cli_never_names_the_simulator():
     # the simulator's commands arrive through the entry-point group
     eps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["entry-points"]["mccb.commands"]
     assert eps == {"sim.track": "sim.commands.track", "sim.demonstrate": "sim.commands.demonstrate",
-                   "sim.scene": "sim.commands.scene", "run": "sim.commands.run", "benchmark.sim": "sim.commands.benchmark"}
+                   "sim.scene": "sim.commands.scene", "run": "sim.commands.run", "benchmark.sim": "sim.commands.benchmark",
+                   "compare": "sim.commands.compare"}
 
 
 def test_help_lists_every_command(capsys):
     assert main(["--help"]) == 0
     out = capsys.readouterr().out
-    for word in ("evaluate", "run", "sim", "benchmark"):
+    for word in ("evaluate", "run", "sim", "benchmark", "compare"):
         assert f"\n    {word}" in out
     assert main(["sim", "--help"]) == 0
     out = capsys.readouterr().out

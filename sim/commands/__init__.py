@@ -1,8 +1,9 @@
 """The simulator's commands, contributed to ``mccb`` through the ``mccb.commands`` entry points.
 
 ``sim.track`` (:mod:`~sim.commands.track`), ``sim.demonstrate``
-(:mod:`~sim.commands.demonstrate`), ``run`` (:mod:`~sim.commands.run`) and
-``benchmark.sim`` (:mod:`~sim.commands.benchmark`): each module has ``HELP``,
+(:mod:`~sim.commands.demonstrate`), ``run`` (:mod:`~sim.commands.run`),
+``benchmark.sim`` (:mod:`~sim.commands.benchmark`) and ``compare``
+(:mod:`~sim.commands.compare`): each module has ``HELP``,
 ``add_arguments`` and ``run``, and imports MuJoCo only once it is chosen. Skill
 names, defaults and help come from the registry :data:`sim.skills.SKILLS`.
 """

@@ -308,6 +308,9 @@ def differences(old: Identity, new: Identity) -> tuple[list[str], list[str]]:
         text = _fields_differ(label, a, b)
         if text:
             diffs.append(text)
+        one_only = [f"{k} ({'OLD' if k in a else 'NEW'} only)" for k in dict.fromkeys([*a, *b]) if (k in a) != (k in b)]
+        if one_only:  # a field of a newer release (a check's limit added since): its check is compared as any
+            notes.append(f"{label} recorded by one of them only: {', '.join(one_only)}")
     if old.robot is not None and new.robot is not None and old.robot != new.robot:
         diffs.append(f"robot {old.robot} vs {new.robot}")
     elif old.robot_sha256 is None or new.robot_sha256 is None:
