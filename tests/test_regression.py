@@ -21,6 +21,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from junitparser import Failure, JUnitXml  # an independent reader of JUnit XML (the test extra)
 
 import mccb
 from mccb.cli import main
@@ -136,8 +137,6 @@ def test_compare_refuses_what_is_no_result_with_one_line_naming_it(runs, tmp_pat
 
 
 def test_junit_reports_read_as_pytests_own_do(runs, tmp_path):
-    from junitparser import Failure, JUnitXml  # an independent reader of the format
-
     tmp, *_ = runs
     # pytest's own --junitxml of one passing and one failing test: the shape CI dashboards read
     (tmp_path / "test_ref.py").write_text("def test_a():\n    pass\n\ndef test_b():\n    assert False, 'no'\n")
