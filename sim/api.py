@@ -32,6 +32,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -39,7 +40,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from sim.control.tracker import Rollout, Tracker, TrackerConfig
+from sim.control.online import ReplanningController, SwitchedPath
+from sim.control.tracker import JointPlan, Rollout, Tracker, TrackerConfig
 from sim.control.trajectory import TimedTrajectory, validate_trajectory
 from sim.exceptions import InvalidViaNodesError, SimInputError
 from sim.report.traces import trace_arrays
@@ -49,10 +51,16 @@ from sim.scene.arena import CameraPose
 from sim.scene.cache import SceneCache
 from sim.scene.scene import Scene
 from sim.skills import SkillLayout, check_via_nodes, layout_class
+from sim.skills.perception import Perceiver
+from sim.skills.world import World, WorldTimeline
 from sim.verdict.limits import DEFAULT_LIMITS, Limits
 from sim.verdict.rollout_report import ViaTargets, build_report, via_window
 
-__all__ = ["TrackResult", "RolloutSettings", "Video", "Simulator", "track", "InvalidViaNodesError"]
+__all__ = ["TrackResult", "RolloutSettings", "Video", "Simulator", "track", "InvalidViaNodesError", "World",
+           "PLAN_CACHE_SIZE"]
+
+#: IK references a :class:`Simulator` keeps (:meth:`Simulator._plan`): the last few paths.
+PLAN_CACHE_SIZE = 4
 
 
 @dataclass(frozen=True)
@@ -135,6 +143,10 @@ class TrackResult:
     rollout: Rollout
     #: Per-tick paths and contact forces (:mod:`sim.report.traces`), when ``trace=True``.
     trace: dict[str, Any] | None = None
+    #: With a :class:`~sim.skills.world.World`: the re-plans of its closed loop
+    #: (:class:`~sim.control.online.Replan`) and the props' moves as applied, ``(time, PropMove)``.
+    replans: list = field(default_factory=list)
+    moves: list = field(default_factory=list)
 
 
 class Simulator:
@@ -152,6 +164,26 @@ class Simulator:
     def __init__(self, scenes: SceneCache | None = None):
         self.scenes = scenes if scenes is not None else SceneCache()
         self._trackers: dict[tuple[str | None, TrackerConfig], Tracker] = {}
+        self._plans: OrderedDict[tuple, JointPlan] = OrderedDict()
+
+    def _plan(self, tracker: Tracker, settings: RolloutSettings, trajectory: TimedTrajectory) -> JointPlan:
+        """The IK reference of ``trajectory``, kept for the next rollouts of the same path.
+
+        The reference depends on the path, the robot and the tracker's parameters only (the IK runs on
+        a kinematic copy of the arm, from its home pose), not on the scene's props or physics: the
+        rollouts of one path under other friction, masses or servo gains, or tracked open loop while a
+        prop moves, share it (the same numbers as planning it again).
+        """
+        key = (None if settings.robot is None else repr(settings.robot), settings.tracker,
+               trajectory.nodes.tobytes(), trajectory.duration)
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = tracker.plan(trajectory)
+            while len(self._plans) > PLAN_CACHE_SIZE:
+                self._plans.popitem(last=False)
+        else:
+            self._plans.move_to_end(key)
+        return plan
 
     def _tracker(self, scene: Scene, settings: RolloutSettings) -> Tracker:
         key = (None if settings.robot is None else repr(settings.robot), settings.tracker)
@@ -164,7 +196,8 @@ class Simulator:
     def track(self, X: npt.ArrayLike, skill: str | None = None, via_nodes: Sequence[int] | None = None, *,
               layout: SkillLayout | None = None, duration: float | None = None,
               settings: RolloutSettings | None = None, video: "str | Path | Video | None" = None,
-              trace: bool = False, on_tick: Callable[[int, float, Rollout], None] | None = None) -> TrackResult:
+              trace: bool = False, on_tick: Callable[[int, float, Rollout], None] | None = None,
+              world: World | None = None) -> TrackResult:
         """Track the tool path ``X`` with the Panda in a skill's scene and validate it.
 
         Args:
@@ -184,6 +217,10 @@ class Simulator:
             trace: record per-tick paths and contact forces (``result.trace``, see
                 :mod:`sim.report.traces`).
             on_tick: also called as ``on_tick(k, t, rollout)`` after every control tick (e.g. progress).
+            world: the physics' scales, props moved during the motion and the robot's closed loop
+                (:class:`~sim.skills.world.World`; ``None``: nominal physics, props that stand still,
+                ``X`` tracked open loop). The verdict is the world's as it ended: the moved props'
+                goal, via points and task.
 
         Raises:
             SimInputError (a ``ValueError``): bad trajectory, via nodes, skill, camera,
@@ -208,15 +245,46 @@ class Simulator:
         timed_base = TimedTrajectory(layout.frame.to_base(X), timed_skill.duration)
         monitor = layout.monitor(scene)
         listeners = [] if on_tick is None else [on_tick]
+        windows = [via_window(timed_skill, n) for n in nodes]
         if renderer is not None:
             renderer.set_paths(planned=timed_base.nodes, via_targets=layout.frame.to_base(targets),
-                               via_windows=[via_window(timed_skill, n) for n in nodes],
-                               tolerance=settings.limits.via_tolerance_m, goal=layout.frame.to_base(layout.goal))
+                               via_windows=windows, tolerance=settings.limits.via_tolerance_m,
+                               goal=layout.frame.to_base(layout.goal))
             renderer.set_caption(**film.caption())
             listeners.insert(0, renderer.on_tick)
+        world = world if world is not None else World()
+        timeline = WorldTimeline(scene, layout, world.moves)
+        if world.moves:  # first: a frame filmed at this tick shows the prop where it went
+            listeners.insert(0, timeline.on_tick)
+        controller = None
+        if world.loop is not None:
+            loop = world.loop
+            perceiver = Perceiver(loop.perception, lambda: timeline.history, loop.seed)
+
+            def redraw(plan: np.ndarray) -> None:  # a filmed path shows the plan switched to, and where the props are
+                now = timeline.current
+                renderer.set_paths(planned=layout.frame.to_base(plan),
+                                   via_targets=layout.frame.to_base(now.via_points().reshape(-1, 3)),
+                                   via_windows=windows, tolerance=settings.limits.via_tolerance_m,
+                                   goal=layout.frame.to_base(now.goal))
+
+            controller = ReplanningController(
+                loop.replanner, perceiver.targets, layout.frame.to_base, X, tuple(nodes),
+                SwitchedPath(timed_base, loop.blend_s), None if loop.lower is None else np.asarray(loop.lower, float),
+                on_switch=None if renderer is None else redraw)
         try:  # the renderer stays open until the verdict is known, to end the video on it
-            rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=_chain(listeners))
-            rep = build_report(layout, timed_skill, rollout, monitor.result(), ViaTargets(tuple(nodes), targets),
+            with world.physics.applied(scene):
+                plan = self._plan(tracker, settings, timed_base)
+                if controller is None:
+                    rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=_chain(listeners), plan=plan)
+                else:
+                    rollout = tracker.rollout_online(controller.path, controller, monitor=monitor,
+                                                     on_tick=_chain(listeners), plan=plan)
+            final = timeline.current  # the verdict of the world as it ended; each via point where its prop
+            # was when the tool was due there (sim.skills.world)
+            final_targets = targets if final is layout else np.stack([
+                timeline.at(timed_skill.node_time(n)).via_points().reshape(-1, 3)[i] for i, n in enumerate(nodes)])
+            rep = build_report(final, timed_skill, rollout, monitor.result(), ViaTargets(tuple(nodes), final_targets),
                                settings.limits, tracker.config, scene.robot,
                                None if film is None else str(film.path))
             if renderer is not None:
@@ -228,8 +296,10 @@ class Simulator:
         if renderer is not None:
             renderer.close()  # the container closed and checked (sim.report.video.check_mp4)
         rep["video_frames"] = None if renderer is None else renderer.frames_written
-        return TrackResult(success=rep["success"], report=rep, layout=layout, scene=scene, rollout=rollout,
-                           trace=trace_arrays(rollout, layout) if trace else None)
+        return TrackResult(success=rep["success"], report=rep, layout=final, scene=scene, rollout=rollout,
+                           trace=trace_arrays(rollout, final) if trace else None,
+                           replans=[] if controller is None else list(controller.replans),
+                           moves=list(timeline.applied))
 
 
 def _scene_targets(X: np.ndarray, skill: str | None, via_nodes: Sequence[int] | None,

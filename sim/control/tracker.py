@@ -51,6 +51,7 @@ import numpy as np
 
 from sim.control.contacts import ContactWatch, ContactWatches
 from sim.control.ik import ConstantVelocityLimit, IKStep
+from sim.control.online import SwitchedPath
 from sim.control.trajectory import TimedTrajectory
 from sim.scene.scene import Scene
 
@@ -97,6 +98,9 @@ class JointPlan:
     tcp: np.ndarray
     target: np.ndarray
     start_error: float
+    #: The IK model's whole configuration (``configuration.q``) after each tick: the IK's state, from
+    #: which :meth:`Tracker.rollout_online` resumes it when the path switches.
+    ik_q: np.ndarray | None = None
 
 
 @dataclass
@@ -256,14 +260,16 @@ class Tracker:
         q = np.empty((n, 7))
         qd = np.zeros((n, 7))
         tcp = np.empty((n, 3))
-        q[0], tcp[0] = q0, self._tcp()
+        ik_q = np.empty((n, self.configuration.model.nq))
+        q[0], tcp[0], ik_q[0] = q0, self._tcp(), self.configuration.q
         for k in range(1, n):
             self._set_target(targets[k])
             v = self._ik_step(dt)
             q[k] = self.configuration.q[self._ik_qadr]
             qd[k] = v[self._ik_dadr]
             tcp[k] = self._tcp()
-        return JointPlan(times=times, q=q, qd=qd, tcp=tcp, target=targets, start_error=start_error)
+            ik_q[k] = self.configuration.q
+        return JointPlan(times=times, q=q, qd=qd, tcp=tcp, target=targets, start_error=start_error, ik_q=ik_q)
 
     # -- physics ------------------------------------------------------------------------
     def rollout(self, trajectory: TimedTrajectory, monitor=None,
@@ -279,64 +285,48 @@ class Tracker:
             plan: a precomputed :meth:`plan` (computed here when omitted).
         """
         plan = plan if plan is not None else self.plan(trajectory)
-        scene, cfg = self.scene, self.config
-        m, d, idx = scene.model, scene.data, scene.index
-        scene.reset()
-        scene.set_arm(plan.q[0])
-        n = len(plan.times)
-        ff = idx.kv / np.where(idx.kp > 0, idx.kp, 1.0)
-        rollout = Rollout(
-            times=plan.times, planned=plan.target, achieved=np.full((n, 3), np.nan),
-            reference_tcp=plan.tcp, q=np.full((n, 7), np.nan), q_ref=plan.q,
-            duration=trajectory.duration, start_error=plan.start_error, joint_ranges=idx.joint_ranges,
-            qd=np.zeros((n, 7)), velocity_limits=np.asarray(scene.robot.spec.velocity_limits, float),
-        )
-        stops = self._prop_end_stops()
-        stop_max = np.zeros(len(stops))
-        watches = self._contact_watches()
-        forces = np.zeros((n, len(watches.watches)))
-        forces[0] = watches.peaks(m, d)  # the start state: shown in the trace, not counted in the summary
-        rollout.contact_force = {w.name: forces[:, i] for i, w in enumerate(watches.watches)}
-        rollout.achieved[0] = d.site_xpos[idx.tcp_site]
-        rollout.q[0] = d.qpos[idx.qpos_adr]
-        if monitor is not None:
-            monitor.step(0.0)
-        if on_tick is not None:
-            on_tick(0, 0.0, rollout)
+        run = _Run(self, plan, trajectory.duration, monitor, on_tick)
         # the servo targets of every physics step, interpolated between ticks: U[k - 1, s] is
         # u(k-1) + (u(k) - u(k-1)) (s + 1) / n_sub, u(k) = q_ref(k) + (kv / kp) qd_ref(k), u(0) = q_ref(0)
-        fractions = (np.arange(1, self.n_sub + 1) / self.n_sub)[:, None]  # s / n_sub, s = 1 .. n_sub
-        u_next = plan.q[1:] + ff * plan.qd[1:]
+        u_next = plan.q[1:] + run.ff * plan.qd[1:]
         u_prev = np.concatenate([plan.q[:1], u_next[:-1]])
-        U = u_prev[:, None, :] + (u_next - u_prev)[:, None, :] * fractions[None]
-        # views into the data, fetched once (MuJoCo never moves them); slices where the ids are a range
-        ctrl, qpos, qvel, site_xpos = d.ctrl, d.qpos, d.qvel, d.site_xpos
-        ctrl_at, qpos_at, dof_at = _index(idx.actuator_ids), _index(idx.qpos_adr), _index(idx.dof_adr)
-        bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-        tcp = idx.tcp_site
-        for k in range(1, n):
-            for u in U[k - 1]:
-                ctrl[ctrl_at] = u
-                mujoco.mj_step(m, d)
-            t = float(plan.times[k])
-            if not np.isfinite(qpos).all() or bad_qacc.number > 0:
-                rollout.unstable = True
-            rollout.achieved[k] = site_xpos[tcp]
-            rollout.q[k] = qpos[qpos_at]
-            rollout.qd[k] = qvel[dof_at]
-            if len(stops):
-                qs = d.qpos[stops[:, 0].astype(int)]
-                stop_max = np.maximum(stop_max, np.maximum(qs - stops[:, 2], stops[:, 1] - qs))
-            forces[k] = watches.update(m, d, t)
-            if monitor is not None:
-                monitor.step(t)
-            if on_tick is not None:
-                on_tick(k, t, rollout)
-        rollout.warnings = {_WARNINGS[i]: int(d.warning[i].number) for i in _WARNINGS if d.warning[i].number > 0}
-        rollout.contacts = {w.name: w.summary(cfg.control_dt) for w in watches.watches}
-        names = [m.joint(int(j)).name for j in self._prop_joint_ids()]
-        rollout.prop_end_stops = {nm: round(max(0.0, float(v)), 6) for nm, v in zip(names, stop_max)}
-        return rollout
+        U = u_prev[:, None, :] + (u_next - u_prev)[:, None, :] * run.fractions[None]
+        for k in range(1, run.n):
+            run.step(k, U[k - 1])
+        return run.finish()
+
+    def rollout_online(self, path: SwitchedPath, controller: Callable[[int, float], bool], monitor=None,
+                       on_tick: Callable[[int, float, "Rollout"], None] | None = None,
+                       plan: JointPlan | None = None) -> Rollout:
+        """Track a path that may switch to a new plan mid-rollout (:mod:`sim.control.online`).
+
+        Before tick k's IK step, ``controller(k - 1, t_{k-1})`` sees the world as it is after tick
+        k - 1 and may switch ``path`` (returning True). Until the first switch the joint reference is
+        the first plan's (``plan``, computed here when omitted); from then on the IK follows the
+        path tick by tick, resumed from its own state at the switch (:attr:`JointPlan.ik_q`). The IK
+        depends on its configuration only, so a rollout whose path never switches is
+        :meth:`rollout`'s, bit for bit, and one that switches is the interleaved IK's.
+        """
+        first = path.layers[0][1]
+        plan = plan if plan is not None else self.plan(first)
+        run = _Run(self, plan, path.duration, monitor, on_tick)
+        q, qd, tcp, target = plan.q.copy(), plan.qd.copy(), plan.tcp.copy(), plan.target.copy()
+        run.rollout.planned, run.rollout.reference_tcp, run.rollout.q_ref = target, tcp, q
+        dt, online, u_prev = self.config.control_dt, False, plan.q[0]
+        for k in range(1, run.n):
+            if controller(k - 1, float(plan.times[k - 1])) and not online:
+                online = True
+                self.configuration.update(plan.ik_q[k - 1].copy())  # the IK's state after tick k - 1
+                self.posture_task.set_target(self._home_q.copy())
+            if online:
+                target[k] = path.position(float(plan.times[k]))
+                self._set_target(target[k])
+                v = self._ik_step(dt)
+                q[k], qd[k], tcp[k] = self.configuration.q[self._ik_qadr], v[self._ik_dadr], self._tcp()
+            u = q[k] + run.ff * qd[k]
+            run.step(k, u_prev[None, :] + (u - u_prev)[None, :] * run.fractions)
+            u_prev = u
+        return run.finish()
 
     def _prop_joint_ids(self) -> list[int]:
         """Limited slide/hinge joints outside the robot (props' end stops)."""
@@ -362,3 +352,75 @@ class Tracker:
                  and (m.geom_contype[g] or m.geom_conaffinity[g])}
         return ContactWatches(m.ngeom, [ContactWatch("hand_table", hand, table), ContactWatch("arm_table", arm, table),
                                          ContactWatch("hand_props", hand, props), ContactWatch("arm_props", arm, props)])
+
+
+class _Run:
+    """One rollout's physics and bookkeeping, shared by :meth:`Tracker.rollout` and
+    :meth:`Tracker.rollout_online`: the scene reset to the plan's start, then :meth:`step` per tick
+    (the servo targets of its physics steps given), then :meth:`finish`."""
+
+    def __init__(self, tracker: Tracker, plan: JointPlan, duration: float, monitor, on_tick) -> None:
+        self.tracker, self.monitor, self.on_tick = tracker, monitor, on_tick
+        scene = self.scene = tracker.scene
+        m, d, idx = scene.model, scene.data, scene.index
+        self.m, self.d = m, d
+        scene.reset()
+        scene.set_arm(plan.q[0])
+        n = self.n = len(plan.times)
+        self.times = plan.times
+        self.ff = idx.kv / np.where(idx.kp > 0, idx.kp, 1.0)
+        rollout = self.rollout = Rollout(
+            times=plan.times, planned=plan.target, achieved=np.full((n, 3), np.nan),
+            reference_tcp=plan.tcp, q=np.full((n, 7), np.nan), q_ref=plan.q,
+            duration=duration, start_error=plan.start_error, joint_ranges=idx.joint_ranges,
+            qd=np.zeros((n, 7)), velocity_limits=np.asarray(scene.robot.spec.velocity_limits, float),
+        )
+        self.stops = tracker._prop_end_stops()
+        self.stop_max = np.zeros(len(self.stops))
+        self.watches = tracker._contact_watches()
+        self.forces = np.zeros((n, len(self.watches.watches)))
+        self.forces[0] = self.watches.peaks(m, d)  # the start state: shown in the trace, not counted in the summary
+        rollout.contact_force = {w.name: self.forces[:, i] for i, w in enumerate(self.watches.watches)}
+        rollout.achieved[0] = d.site_xpos[idx.tcp_site]
+        rollout.q[0] = d.qpos[idx.qpos_adr]
+        if monitor is not None:
+            monitor.step(0.0)
+        if on_tick is not None:
+            on_tick(0, 0.0, rollout)
+        self.fractions = (np.arange(1, tracker.n_sub + 1) / tracker.n_sub)[:, None]  # s / n_sub, s = 1 .. n_sub
+        # views into the data, fetched once (MuJoCo never moves them); slices where the ids are a range
+        self.ctrl, self.qpos, self.qvel, self.site_xpos = d.ctrl, d.qpos, d.qvel, d.site_xpos
+        self.ctrl_at, self.qpos_at = _index(idx.actuator_ids), _index(idx.qpos_adr)
+        self.dof_at = _index(idx.dof_adr)
+        self.bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self.tcp = idx.tcp_site
+
+    def step(self, k: int, servo_targets: np.ndarray) -> None:
+        """Tick ``k``: the physics steps with these servo targets (n_sub, 7), then the records."""
+        m, d, rollout, ctrl, ctrl_at = self.m, self.d, self.rollout, self.ctrl, self.ctrl_at
+        for u in servo_targets:
+            ctrl[ctrl_at] = u
+            mujoco.mj_step(m, d)
+        t = float(self.times[k])
+        if not np.isfinite(self.qpos).all() or self.bad_qacc.number > 0:
+            rollout.unstable = True
+        rollout.achieved[k] = self.site_xpos[self.tcp]
+        rollout.q[k] = self.qpos[self.qpos_at]
+        rollout.qd[k] = self.qvel[self.dof_at]
+        stops = self.stops
+        if len(stops):
+            qs = d.qpos[stops[:, 0].astype(int)]
+            self.stop_max = np.maximum(self.stop_max, np.maximum(qs - stops[:, 2], stops[:, 1] - qs))
+        self.forces[k] = self.watches.update(m, d, t)
+        if self.monitor is not None:
+            self.monitor.step(t)
+        if self.on_tick is not None:
+            self.on_tick(k, t, rollout)
+
+    def finish(self) -> Rollout:
+        m, d, rollout = self.m, self.d, self.rollout
+        rollout.warnings = {_WARNINGS[i]: int(d.warning[i].number) for i in _WARNINGS if d.warning[i].number > 0}
+        rollout.contacts = {w.name: w.summary(self.tracker.config.control_dt) for w in self.watches.watches}
+        names = [m.joint(int(j)).name for j in self.tracker._prop_joint_ids()]
+        rollout.prop_end_stops = {nm: round(max(0.0, float(v)), 6) for nm, v in zip(names, self.stop_max)}
+        return rollout

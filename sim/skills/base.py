@@ -15,6 +15,7 @@ fields, ``goal``,           the scene: start and props in the skill frame, and t
 ``via_points``
 ``within_reach_envelope``   a quick reach check (exact: ``Tracker.reach_errors``)
 ``randomized``              how its props move in a new scene (:func:`sim.skills.variations.perturb`)
+``moving_prop``, ``moved``  the prop a mid-motion move moves (:class:`sim.skills.variations.MidMove`)
 ``props``                   its props, each a :class:`sim.skills.props.Prop` owning its MJCF
 ``connect``                 what joins props to the robot (welds, contact exclusions)
 ``monitor``                 the task predicate, watching the rollout
@@ -140,6 +141,12 @@ class SkillLayout(abc.ABC):
     #: elements, with the same values, for every layout (what the re-posing cannot see).
     #: Props that differ in more than numbers are built anew either way.
     reposable: ClassVar[bool] = False
+    #: The prop a mid-motion move moves (:meth:`moved`, :class:`sim.skills.variations.MidMove`): the one
+    #: the plan depends on; ``None`` for a skill that names none.
+    moving_prop: ClassVar[str | None] = None
+    #: The phase (fraction of the motion) at which the plan first needs :attr:`moving_prop` (its first
+    #: via point or contact): a mid-motion move happens far enough before it to be answered.
+    moving_prop_phase: ClassVar[float] = 1.0
 
     start: Vec3
 
@@ -183,6 +190,17 @@ class SkillLayout(abc.ABC):
         """A copy with ``start`` and the props moved: ``offsets(k)`` draws ``k`` random
         offsets ``(k, 3)`` (uniform in x and y, zero z). Raise :class:`InvalidLayoutError`
         for a draw that does not make a workable scene (it is drawn again)."""
+
+    def moved(self, offset: np.ndarray) -> "SkillLayout":
+        """A copy with :attr:`moving_prop` moved by ``offset`` (3,), skill frame: the scene after a
+        mid-motion move. Raise :class:`InvalidLayoutError` for a move that does not make a workable
+        scene (another direction is drawn).
+
+        Raises:
+            SimInputError: the skill names no prop to move.
+        """
+        raise SimInputError(f"{self.skill} does not say which prop a mid-motion move moves: give its layout "
+                            "class a moving_prop and a moved(offset) method")
 
     @abc.abstractmethod
     def keypoints(self) -> tuple[np.ndarray, list[int]]:

@@ -75,6 +75,8 @@ class PickingLayout(SkillLayout):
     demo_duration: ClassVar[float] = 8.5
     fixed_via_nodes: ClassVar[tuple[int, ...] | None] = (31, 64)
     reposable: ClassVar[bool] = True  # connect: the same welds for every layout
+    moving_prop: ClassVar[str | None] = "block_1"  # the second block, with its magnet
+    moving_prop_phase: ClassVar[float] = 64 / 99  # its magnet, the second via point
 
     start: Vec3 = (0.45, -0.20, 0.35)
     magnets: tuple[Vec3, Vec3] = ((0.70, -0.05, 0.16), (0.60, 0.08, 0.08))
@@ -148,6 +150,18 @@ class PickingLayout(SkillLayout):
         """
         new = replace(self, start=tuple(start), magnets=shifted(self.magnets, offsets(2)),
                       place=tuple(np.asarray(self.place, float) + offsets(1)[0] / 2))
+        if not new.hand_fits():
+            raise InvalidLayoutError("the hand does not fit between the blocks")
+        return new
+
+    def moved(self, offset: np.ndarray) -> "PickingLayout":
+        """The second block (and its magnet) moved by ``offset``: the block picked after the plan began.
+
+        Raises:
+            InvalidLayoutError: the moved block leaves the table, overlaps the first or the hand no
+                longer fits between them.
+        """
+        new = replace(self, magnets=(self.magnets[0], tuple(np.asarray(self.magnets[1], float) + offset)))
         if not new.hand_fits():
             raise InvalidLayoutError("the hand does not fit between the blocks")
         return new

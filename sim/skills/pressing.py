@@ -64,6 +64,8 @@ class PressingLayout(SkillLayout):
     contact_phases: ClassVar[tuple[float, ...]] = (45 / 99,)
     demo_duration: ClassVar[float] = 7.7
     reposable: ClassVar[bool] = True  # no connect: its props are all there is
+    moving_prop: ClassVar[str | None] = "pegboard"  # the pegged base, both pegs with it
+    moving_prop_phase: ClassVar[float] = 45 / 99  # the first press
 
     start: Vec3 = (0.0, -0.25, 0.30)
     pegs: tuple[Vec3, Vec3] = ((-0.03, -0.06, 0.0), (0.025, -0.03, -0.01))
@@ -136,6 +138,10 @@ class PressingLayout(SkillLayout):
     def randomized(self, start: np.ndarray, offsets: Callable[[int], np.ndarray]) -> "PressingLayout":
         """The pegged base moves as a whole (both pegs by one offset)."""
         return replace(self, start=tuple(start), pegs=shifted(self.pegs, np.repeat(offsets(1), 2, 0)))
+
+    def moved(self, offset: np.ndarray) -> "PressingLayout":
+        """The pegged base moved by ``offset`` (both pegs with it)."""
+        return replace(self, pegs=shifted(self.pegs, np.repeat(np.asarray(offset, float)[None], 2, 0)))
 
     @classmethod
     def infer_via_nodes(cls, mean: np.ndarray) -> list[int]:

@@ -71,6 +71,8 @@ class PushingLayout(SkillLayout):
     contact_phases: ClassVar[tuple[float, ...]] = (64 / 99,)
     demo_duration: ClassVar[float] = 5.4
     reposable: ClassVar[bool] = True  # no connect: its props are all there is
+    moving_prop: ClassVar[str | None] = "box"  # the box, its lid with it
+    moving_prop_phase: ClassVar[float] = 64 / 99  # down behind the lid
 
     start: Vec3 = (0.05, -0.40, 0.20)
     push_end: Vec3 = (0.0, -0.095, -0.04)
@@ -154,6 +156,10 @@ class PushingLayout(SkillLayout):
     def randomized(self, start: np.ndarray, offsets: Callable[[int], np.ndarray]) -> "PushingLayout":
         """The box moves (the lid's shut position with it)."""
         return replace(self, start=tuple(start), push_end=tuple(np.asarray(self.push_end) + offsets(1)[0]))
+
+    def moved(self, offset: np.ndarray) -> "PushingLayout":
+        """The box moved by ``offset`` (its lid, open as before, with it)."""
+        return replace(self, push_end=tuple(np.asarray(self.push_end, float) + offset))
 
     @classmethod
     def infer_via_nodes(cls, mean: np.ndarray) -> list[int]:
