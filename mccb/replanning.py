@@ -62,7 +62,7 @@ from mccb.solvers import lower_band
 from mccb.validation import as_real_array, check_magnitude, is_integer
 
 __all__ = ["Replanner", "MCCBReplanner", "DMPReplanner", "ProMPReplanner", "replanner", "full_replan",
-           "check_replan", "can_replan"]
+           "check_replan", "can_replan", "plans_as_reproduce"]
 
 
 @runtime_checkable
@@ -154,7 +154,9 @@ class MCCBReplanner:
     """Re-plans an MCCB reproduction from an executed prefix, one factorisation per member for every k.
 
     Args:
-        model: a fitted :class:`mccb.MCCB` (the default ensemble, or one model).
+        model: a fitted :class:`mccb.MCCB` (the default ensemble, or one model). The factorisation for
+            the via nodes it was balanced on is made here; other via nodes get theirs at their first
+            re-plan.
 
     Attributes:
         last_bounded: whether the last :meth:`replan` crossed ``lower`` and was solved again with it.
@@ -183,6 +185,9 @@ class MCCBReplanner:
         self._factors: OrderedDict = OrderedDict()
         self._blocks: OrderedDict = OrderedDict()
         self.last_bounded = False
+        # factorised now, for the via nodes the model was balanced on (those a skill's re-plans move),
+        # so that no re-plan pays for it
+        self._factor(tuple(int(v) for v in getattr(model, "via_nodes_", ()) if 0 < int(v) < self.n_nodes - 1))
 
     @property
     def n_members(self) -> int:
@@ -235,7 +240,8 @@ class MCCBReplanner:
     def plan(self, start: Any, goal: Any, via: Mapping[int, Any] | None = None, lower: Any = None) -> np.ndarray:
         """The first reproduction: ``model.reproduce`` (with ``lower`` when it would cross it)."""
         X = self.model.reproduce(start, goal, via)
-        if _violates(X, lower, -1):
+        self.last_bounded = _violates(X, lower, -1)
+        if self.last_bounded:
             X = self.model.reproduce(start, goal, via, lower=lower)
         return X
 
@@ -389,6 +395,13 @@ def replanner(model: Any) -> Replanner:
 def can_replan(model: Any) -> bool:
     """Whether :func:`replanner` knows ``model``'s kind (fitted or not)."""
     return isinstance(model, _KINDS)
+
+
+def plans_as_reproduce(model: Any) -> bool:
+    """Whether the re-planner's first plan is ``model.reproduce``'s, bit for bit (fitted or not): MCCB's
+    and the ProMP's are; the DMP's is integrated step by step (to keep its states), equal to its
+    open-loop run to rounding only. A re-planner that never re-plans then runs exactly the model."""
+    return isinstance(model, (MCCB, ProMPBaseline))
 
 
 #: The model kinds a re-planner knows, and their re-planners.

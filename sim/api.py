@@ -165,6 +165,8 @@ class Simulator:
         self.scenes = scenes if scenes is not None else SceneCache()
         self._trackers: dict[tuple[str | None, TrackerConfig], Tracker] = {}
         self._plans: OrderedDict[tuple, JointPlan] = OrderedDict()
+        #: IK references computed, and reused from an earlier rollout of the same path (:meth:`_plan`).
+        self.n_plans, self.n_plans_reused = 0, 0
 
     def _plan(self, tracker: Tracker, settings: RolloutSettings, trajectory: TimedTrajectory) -> JointPlan:
         """The IK reference of ``trajectory``, kept for the next rollouts of the same path.
@@ -179,10 +181,12 @@ class Simulator:
         plan = self._plans.get(key)
         if plan is None:
             plan = self._plans[key] = tracker.plan(trajectory)
+            self.n_plans += 1
             while len(self._plans) > PLAN_CACHE_SIZE:
                 self._plans.popitem(last=False)
         else:
             self._plans.move_to_end(key)
+            self.n_plans_reused += 1
         return plan
 
     def _tracker(self, scene: Scene, settings: RolloutSettings) -> Tracker:
@@ -273,22 +277,23 @@ class Simulator:
                 SwitchedPath(timed_base, loop.blend_s), None if loop.lower is None else np.asarray(loop.lower, float),
                 on_switch=None if renderer is None else redraw)
         try:  # the renderer stays open until the verdict is known, to end the video on it
-            with world.physics.applied(scene):
+            with world.physics.applied(scene):  # (everything that reads the final state, before it is undone)
                 plan = self._plan(tracker, settings, timed_base)
                 if controller is None:
                     rollout = tracker.rollout(timed_base, monitor=monitor, on_tick=_chain(listeners), plan=plan)
                 else:
                     rollout = tracker.rollout_online(controller.path, controller, monitor=monitor,
                                                      on_tick=_chain(listeners), plan=plan)
-            final = timeline.current  # the verdict of the world as it ended; each via point where its prop
-            # was when the tool was due there (sim.skills.world)
-            final_targets = targets if final is layout else np.stack([
-                timeline.at(timed_skill.node_time(n)).via_points().reshape(-1, 3)[i] for i, n in enumerate(nodes)])
-            rep = build_report(final, timed_skill, rollout, monitor.result(), ViaTargets(tuple(nodes), final_targets),
-                               settings.limits, tracker.config, scene.robot,
-                               None if film is None else str(film.path))
-            if renderer is not None:
-                renderer.finish(rep)  # hold the last frame with the verdict
+                final = timeline.current  # the verdict of the world as it ended; each via point where its
+                # prop was when the tool was due there (sim.skills.world)
+                final_targets = targets if final is layout else np.stack([
+                    timeline.at(timed_skill.node_time(n)).via_points().reshape(-1, 3)[i]
+                    for i, n in enumerate(nodes)])
+                rep = build_report(final, timed_skill, rollout, monitor.result(),
+                                   ViaTargets(tuple(nodes), final_targets), settings.limits, tracker.config,
+                                   scene.robot, None if film is None else str(film.path))
+                if renderer is not None:
+                    renderer.finish(rep)  # hold the last frame with the verdict
         except BaseException:
             if renderer is not None:
                 renderer.abort()

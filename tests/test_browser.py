@@ -57,10 +57,10 @@ def run_folder(tmp_path_factory) -> Path:
     return out
 
 
-def _load(run_folder: Path) -> dict:
+def _load(run_folder: Path, page: str = "report.html") -> dict:
     driver = _driver()
     try:
-        driver.get((run_folder / "report.html").as_uri())
+        driver.get((run_folder / page).as_uri())
         deadline = time.monotonic() + 30
         state = None
         while time.monotonic() < deadline:
@@ -117,3 +117,30 @@ def test_report_in_a_headless_browser(run_folder, tmp_path):
     green = (img[..., 1] > img[..., 0] + 60) & (img[..., 1] > img[..., 2] + 40)
     red = (img[..., 0] > img[..., 1] + 80) & (img[..., 0] > img[..., 2] + 80)
     assert max(green[:300].sum(), red[:300].sum()) > 5000, "the verdict banner should lead the page"
+
+
+@pytest.fixture(scope="module")
+def stress_folder(tmp_path_factory) -> Path:
+    """A one-rollout sweep whose open-loop method fails, so its failure is filmed (exit 1: it failed
+    the nominal level of its one axis)."""
+    out = tmp_path_factory.mktemp("browser") / "stress"
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        assert main(["stress", "pushing", "--axes", "mid_move", "--levels", "mid_move=0.05", "--scenes", "1",
+                     "--methods", "mccb-paper", "--workers", "1", "--out", str(out)]) == 1
+    return out
+
+
+def test_the_stress_page_in_a_headless_browser(stress_folder):
+    page = _load(stress_folder, "stress.html")
+    errors = [e for e in page["logs"] if e.get("level") in ("SEVERE", "ERROR")]
+    assert errors == [], errors
+    links = [u for u in page["links"] if not u.startswith("data:") and not u.startswith("#")]
+    video = "axes/mid_move/0.05/mccb-paper/scene_00.mp4"
+    assert video in links and "fig_mid_move.png" in links
+    for u in links:
+        assert (stress_folder / u).is_file(), f"{u} is linked but missing"
+    assert page["images"] and all(ok for _, ok in page["images"]), page["images"]
+    state = page["video"]  # the first failure's video plays, for as long as it was filmed
+    assert state is not None and state["error"] is None and state["ready"] >= 1, state
+    frames = json.loads((stress_folder / video.replace(".mp4", ".json")).read_text())["report"]["video_frames"]
+    assert state["duration"] == pytest.approx(frames / 30, abs=0.1)

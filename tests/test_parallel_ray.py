@@ -55,3 +55,19 @@ def test_benchmark_on_ray_gives_the_local_pools_rows(ray_executor):
     config = BenchmarkConfig(skills=["pressing"], methods=["mccb", "dmp"], n_scenes=2, seed=3,
                              executor=ExecutorSpec(workers=2))
     assert benchmark(config, executor=ray_executor) == benchmark(config)
+
+
+def test_a_stress_sweep_on_ray_gives_the_local_pools_results(tmp_path, ray_executor):
+    from sim.jobs.stress import StressConfig, run_stress
+
+    summaries = {}
+    for name, executor in (("local", None), ("ray", ray_executor)):
+        config = StressConfig("pushing", axes=("mid_move",), levels={"mid_move": (0.05,)}, n_scenes=1,
+                              methods=("mccb-paper-online", "mccb-paper"), video="none", out=tmp_path / name,
+                              executor=ExecutorSpec(workers=1))
+        summary = run_stress(config, executor=executor).summary
+        summaries[name] = {k: v for k, v in summary.items() if k not in ("run", "replan_ms")}  # the machine's
+    assert summaries["local"] == summaries["ray"]
+    assert summaries["ray"]["axes"]["mid_move"]["methods"]["mccb-paper-online"]["success"] == [1.0]
+    for f in sorted((tmp_path / "local").rglob("scene_*.json")):
+        assert f.read_bytes() == (tmp_path / "ray" / f.relative_to(tmp_path / "local")).read_bytes(), f

@@ -95,13 +95,15 @@ class SwitchedPath:
 
 @dataclass(frozen=True)
 class Replan:
-    """One re-plan: when (s), the last node kept, the core re-solve's wall time (ms) and whether it had
-    to impose the lower bound."""
+    """One re-plan: when (s), the last node kept, the core re-solve's wall time and its thread's CPU time
+    (ms; the CPU time leaves out what the scheduler gave other processes) and whether it had to impose
+    the lower bound."""
 
     time_s: float
     node: int
     solve_ms: float
     bounded: bool
+    cpu_ms: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {"time_s": round(self.time_s, 6), "node": self.node, "bounded": self.bounded}
@@ -152,10 +154,11 @@ class ReplanningController:
         node = self.node_at(t)
         if node >= len(self.plan) - 2 and t >= self.path.duration:
             return False  # the motion is over: nothing left to re-plan
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         new = self.replanner.replan(self.plan, node, goal, _via(self.via_nodes, via), lower=self.lower)
-        solve_ms = (time.perf_counter() - t0) * 1e3
-        self.replans.append(Replan(float(t), node, solve_ms, bool(getattr(self.replanner, "last_bounded", False))))
+        solve_ms, cpu_ms = (time.perf_counter() - t0) * 1e3, (time.thread_time() - c0) * 1e3
+        self.replans.append(Replan(float(t), node, solve_ms, bool(getattr(self.replanner, "last_bounded", False)),
+                                   cpu_ms))
         self.plan = new
         self.path.switch(t, TimedTrajectory(self.to_base(new), self.path.duration))
         if self.on_switch is not None:

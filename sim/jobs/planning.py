@@ -33,8 +33,8 @@ from sim.jobs.worker import SceneTask
 from sim.skills import SkillLayout
 from sim.skills.variations import DEFAULT_PLACEMENT, Placement, scene_layout
 
-__all__ = ["SceneTargets", "PlannedScene", "plan_scene", "plan_scenes", "reproduce_in_scene", "planned_tasks",
-           "TABLE_CLEARANCE"]
+__all__ = ["SceneTargets", "PlannedScene", "plan_scene", "plan_scenes", "reproduce_in_scene", "reproduce_for",
+           "planned_tasks", "TABLE_CLEARANCE"]
 
 #: Lowest tool-centre height above the table a reproduction may plan (m).
 TABLE_CLEARANCE = 0.02
@@ -119,11 +119,17 @@ def reproduce_in_scene(model: Reproducer, layout: SkillLayout, via_nodes: Sequen
         raise SimInputError(f"{layout.skill} scenes have {len(targets['via'])} via point(s) but "
                             f"{len(via_nodes)} via node(s) were given")
     via = {int(n): p for n, p in zip(via_nodes, targets["via"])}
-    X = model.reproduce(targets["start"], targets["goal"], via)
-    floor = layout.table_z() + clearance
+    return reproduce_for(model, targets["start"], targets["goal"], via, layout.table_z() + clearance)
+
+
+def reproduce_for(model: Reproducer, start: np.ndarray, goal: np.ndarray, via: dict[int, np.ndarray],
+                  floor: float) -> tuple[np.ndarray, bool]:
+    """The reproduction through these points, and whether the bound ``z >= floor`` had to be imposed
+    (:func:`reproduce_in_scene`'s rule, for points that are not the layout's own: e.g. as perceived)."""
+    X = model.reproduce(start, goal, via)
     if np.min(X[:, 2]) < floor - 1e-9 and "bounds" in enforces(model):
         lower = [-np.inf, -np.inf, floor]
-        return model.reproduce(targets["start"], targets["goal"], via, lower=lower), True
+        return model.reproduce(start, goal, via, lower=lower), True
     return X, False
 
 

@@ -11,7 +11,9 @@ Each function draws one figure into ``path`` and returns it:
 * :func:`via_figure` - every scene's closest approach to each via point against the
   hit tolerance;
 * :func:`weights_figure` - the cost balancing: ``alpha`` (eqs. 19-21), ``beta`` (eq. 18)
-  and ``w = alpha / beta`` (eq. 17) per coordinate.
+  and ``w = alpha / beta`` (eq. 17) per coordinate;
+* :func:`stress_figure` - a stress sweep's axis: success against level per method, with the
+  Wilson intervals and the margin's threshold.
 
 Nothing here touches MuJoCo; the inputs are report dicts and trace arrays
 (:mod:`sim.report.traces`).
@@ -26,7 +28,7 @@ from typing import Any, BinaryIO, Callable, Sequence
 import numpy as np
 
 __all__ = ["paths_figure", "tracking_figure", "timeseries_figure", "via_figure", "weights_figure",
-           "limit_of", "png_bytes", "preload", "DPI"]
+           "stress_figure", "limit_of", "png_bytes", "preload", "DPI"]
 
 #: Resolution of the PNGs (dots per inch); figure sizes are in inches.
 DPI = 90
@@ -301,4 +303,38 @@ def weights_figure(path: str | Path, weights: dict[str, Sequence[float]]) -> Pat
         ax.set_title(titles[key], fontsize=8, y=TITLE_Y)
         ax.tick_params(labelsize=7)
         ax.margins(y=0.2)
+    return _save(fig, path)
+
+
+#: Colours of a stress figure's methods, in the order the sweep lists them.
+METHOD_COLORS = ("#1a73e8", "#d93025", "#188038", "#e37400", "#9334e6", "#5f6368", "#00838f", "#c2185b")
+
+
+def stress_figure(path: str | Path, name: str, axis: dict[str, Any], threshold: float) -> Path:
+    """Success against level of one axis of ``stress.json`` (``axis``), one line per method, each
+    level's 95 % Wilson interval as an error bar, and the margin's ``threshold`` dashed. Levels are
+    spaced evenly in the sweep's order (nominal on the left), labelled with their values."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 2.9))
+    fig.subplots_adjust(left=0.1, right=0.7, bottom=0.17, top=0.9)  # fixed: see _four_views
+    levels = axis["levels"]
+    x = np.arange(len(levels))
+    methods = list(axis["methods"])
+    for j, method in enumerate(methods):
+        m = axis["methods"][method]
+        y = np.asarray(m["success"], float)
+        ci = np.asarray(m["ci95"], float).reshape(-1, 2)
+        offset = (j - (len(methods) - 1) / 2) * 0.06  # side by side, so the intervals do not hide each other
+        ax.errorbar(x + offset, y, yerr=[y - ci[:, 0], ci[:, 1] - y], color=METHOD_COLORS[j % len(METHOD_COLORS)],
+                    marker="o", ms=4, lw=1.4, capsize=3, label=method)
+    ax.axhline(threshold, color="#5f6368", ls="--", lw=0.8, label=f"margin: {threshold:.0%}")
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"{v:g}" for v in levels], fontsize=7)
+    ax.set_xlabel(f"{name} ({axis['unit']})", fontsize=8)
+    ax.set_ylabel("success", fontsize=8)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title(axis["meaning"], fontsize=8, y=TITLE_Y)
+    ax.tick_params(labelsize=7)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, frameon=False, loc="center left", bbox_to_anchor=(1.01, 0.5))
     return _save(fig, path)

@@ -41,7 +41,7 @@ from sim.report.traces import load_trace
 from sim.robot.assets import robot_label
 from sim.verdict.checks import CHECKS, checks_of, failure_counts, format_check, format_value, verdict_line
 
-__all__ = ["write_run_report", "write_benchmark_report", "run_page", "run_figures", "draw_run_figure",
+__all__ = ["write_run_report", "write_benchmark_report", "run_page", "run_figures", "draw_run_figure", "page", "h",
            "scene_figures", "MAX_SCENE_FIGURES"]
 
 #: Per-scene figures are drawn for at most this many scenes of a run, failed scenes first, then
@@ -80,6 +80,10 @@ def _page(title: str, body: Iterable[str]) -> str:
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
             f"<link rel=\"icon\" href=\"data:,\"><title>{_h(title)}</title><style>{CSS}</style></head>"
             "<body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+#: The page frame and the escaping every page of the sim shares (:mod:`sim.report.stress` too).
+page, h = _page, _h
 
 
 # -- the run page ---------------------------------------------------------------------------

@@ -10,9 +10,14 @@ the next rollout whatever happened in this one.
 scale            what it multiplies                                                  nominal
 ===============  ==================================================================  =========
 ``friction``     every geom's sliding friction (MuJoCo takes a contact's friction      1
-                 as the larger of its two geoms', so every contact's scales too)
+                 as the larger of its two geoms', so every contact's scales too),
+                 and the dry friction of the props' joints (``frictionloss``: the
+                 lid's and the pegs' slides, what the tool works against; the
+                 contact friction alone changes none of the skills here: magnets
+                 are welded, lid and pegs move on slides)
 ``mass``         the mass and rotational inertia of every body of the scene's props   1
-                 (bodies named ``<prop>/...``; a static prop's mass changes nothing)
+                 (bodies named ``<prop>/...``; a static prop's mass changes nothing),
+                 and the constants MuJoCo derives from them (``mj_setConst``)
 ``servo_gain``   the arm's position servos: stiffness ``kp`` and damping ``kv``        1
                  together (``gainprm[0]``, ``biasprm[1:3]``), so the tracker's
                  feed-forward ``kv / kp`` is unchanged and only the servo's strength
@@ -35,6 +40,7 @@ import math
 from dataclasses import dataclass
 from typing import Iterator
 
+import mujoco
 import numpy as np
 
 from sim.exceptions import SimInputError
@@ -71,19 +77,38 @@ class PhysicsScales:
         m = scene.model
         acts = np.asarray(scene.index.actuator_ids, int)
         bodies = _prop_bodies(scene)
-        saved = [(m.geom_friction, m.geom_friction.copy()), (m.body_mass, m.body_mass.copy()),
+        dofs = np.flatnonzero(np.isin(m.dof_bodyid, bodies))
+        saved = [(m.geom_friction, m.geom_friction.copy()), (m.dof_frictionloss, m.dof_frictionloss.copy()),
+                 (m.body_mass, m.body_mass.copy()),
                  (m.body_inertia, m.body_inertia.copy()), (m.actuator_gainprm, m.actuator_gainprm.copy()),
                  (m.actuator_biasprm, m.actuator_biasprm.copy())]
         try:
             m.geom_friction[:, 0] *= self.friction
-            m.body_mass[bodies] *= self.mass
-            m.body_inertia[bodies] *= self.mass
+            m.dof_frictionloss[dofs] *= self.friction
             m.actuator_gainprm[acts, 0] *= self.servo_gain
             m.actuator_biasprm[acts, 1:3] *= self.servo_gain
+            if self.mass != 1.0:
+                m.body_mass[bodies] *= self.mass
+                m.body_inertia[bodies] *= self.mass
+                _set_constants(scene)  # the masses' derived constants (invweight0, M0, ...) with them
             yield scene
         finally:
             for array, values in saved:
                 np.copyto(array, values)
+            if self.mass != 1.0:
+                _set_constants(scene)
+
+
+def _set_constants(scene: Scene) -> None:
+    """Recompute the model's constants that MuJoCo derives from the masses at compile time
+    (``mj_setConst``: ``body_invweight0``, ``dof_M0``, ``body_subtreemass``, ...; a weld's constraint
+    scaling reads them: with them stale, a picked magnet of twice the mass made the rollout diverge),
+    keeping the state (``mj_setConst`` computes in the data)."""
+    m, d = scene.model, scene.data
+    state = mujoco.MjData(m)
+    mujoco.mj_copyData(state, m, d)
+    mujoco.mj_setConst(m, d)
+    mujoco.mj_copyData(d, m, state)
 
 
 def _prop_bodies(scene: Scene) -> np.ndarray:
