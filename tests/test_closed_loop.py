@@ -136,3 +136,12 @@ def test_the_closed_loop_answers_a_moved_box_that_open_loop_misses(pushing):
     still = simulator.track(X, **track, world=World(loop=ClosedLoop(planner)))
     plain = simulator.track(X, **track)
     assert still.replans == [] and np.array_equal(still.rollout.achieved, plain.rollout.achieved)
+
+
+def test_heavier_props_keep_the_physics_stable():
+    # scaling masses without MuJoCo's derived constants (mj_setConst) made a carried magnet's weld diverge
+    layout = PickingLayout()
+    X, via = layout.scripted_path(100)
+    result = Simulator().track(X, layout=layout, via_nodes=via, duration=6.0,
+                               world=World(physics=PhysicsScales(mass=2.0)))
+    assert result.success, [c for c in result.report["checks"] if not c["passed"]]
