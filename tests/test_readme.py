@@ -46,6 +46,8 @@ RUNNABLE = ("bash", "sh", "python")
 PYTHON_CHECKS = {
     "sim.track(": "assert result.success, result.report['checks']\n"
                   "import os; assert os.path.getsize('picking.mp4') > 10_000\n",
+    "ClosedLoop(": "assert closed.success and not open_loop.success, (open_loop.report['checks'], closed.report['checks'])\n"
+                   "assert len(closed.replans) == 1 and np.array_equal(closed.rollout.times, open_loop.rollout.times)\n",
     "mccb.preprocess(": "assert D.shape == (6, 100, 3) and X.shape == (100, 3)\n"
                         "assert X[:, 2].min() >= -1e-7\n"
                         "assert np.linalg.norm(np.diff(X, axis=0), axis=1).max() <= 0.02 + 1e-7\n"

@@ -32,10 +32,12 @@ the nodes up to the one the path is heading to are kept, the new plan is timed a
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -154,9 +156,10 @@ class ReplanningController:
         node = self.node_at(t)
         if node >= len(self.plan) - 2 and t >= self.path.duration:
             return False  # the motion is over: nothing left to re-plan
-        c0, t0 = time.thread_time(), time.perf_counter()
-        new = self.replanner.replan(self.plan, node, goal, _via(self.via_nodes, via), lower=self.lower)
-        solve_ms, cpu_ms = (time.perf_counter() - t0) * 1e3, (time.thread_time() - c0) * 1e3
+        with _collector_held():
+            c0, t0 = time.thread_time(), time.perf_counter()
+            new = self.replanner.replan(self.plan, node, goal, _via(self.via_nodes, via), lower=self.lower)
+            solve_ms, cpu_ms = (time.perf_counter() - t0) * 1e3, (time.thread_time() - c0) * 1e3
         self.replans.append(Replan(float(t), node, solve_ms, bool(getattr(self.replanner, "last_bounded", False)),
                                    cpu_ms))
         self.plan = new
@@ -164,6 +167,21 @@ class ReplanningController:
         if self.on_switch is not None:
             self.on_switch(new)
         return True
+
+
+@contextlib.contextmanager
+def _collector_held() -> Iterator[None]:
+    """Python's garbage collector held off during a re-solve, as a control loop holds it off during its
+    time-critical step: a full collection of a process that built MuJoCo scenes took 55-120 ms, and one
+    that started inside a re-plan was that re-plan's time (8.8 ms against 0.5 ms measured). It runs
+    after the re-solve instead, when it is due."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _via(nodes: tuple[int, ...], points: np.ndarray) -> Mapping[int, np.ndarray]:
