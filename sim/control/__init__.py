@@ -8,7 +8,10 @@ module                          what it holds
 :mod:`~sim.control.ik`          :class:`IKStep`: one mink differential-IK step, solved by DAQP
 :mod:`~sim.control.contacts`    :class:`ContactWatch`: time in contact and peak force per tick
 :mod:`~sim.control.tracker`     :class:`Tracker`: the joint reference, servo targets and the
-                                physics rollout (:class:`Rollout`)
+                                physics rollout (:class:`Rollout`), open or closed loop
+:mod:`~sim.control.online`      :class:`SwitchedPath`: a new plan joined C2 mid-rollout;
+                                :class:`ReplanningController`: re-plans when what is seen changes
+:mod:`~sim.control.rate`        :class:`ControlRate`: the control rate as a variation
 ==============================  ==========================================================
 """
 

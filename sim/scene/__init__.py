@@ -7,6 +7,8 @@ module                    what it holds
 :mod:`~sim.scene.arena`   the table, floor, lights and named cameras (:data:`CAMERAS`)
 :mod:`~sim.scene.scene`   :class:`Scene`: arena, robot and props compiled, ready to step
 :mod:`~sim.scene.cache`   :class:`SceneCache`: one compiled scene re-posed for new layouts
+:mod:`~sim.scene.physics` :class:`PhysicsScales`: friction, prop masses, servo gains scaled for a rollout
+:mod:`~sim.scene.live`    :func:`move_props`: a compiled scene's props moved while it runs
 ========================  ==============================================================
 """
 
