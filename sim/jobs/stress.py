@@ -53,7 +53,6 @@ import json
 import math
 import os
 import platform
-import sys
 import tempfile
 import time
 from collections import OrderedDict, defaultdict
