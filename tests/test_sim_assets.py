@@ -147,7 +147,7 @@ def test_bad_robot_files_are_refused(tmp_path):
         load_robot(tmp_path / "nothing.xml")
     broken = tmp_path / "broken.xml"
     broken.write_text("<mujoco><worldbody><body name='x'>")
-    with pytest.raises(RobotModelError, match="cannot parse"):
+    with pytest.raises(RobotModelError, match="cannot load robot MJCF .*MuJoCo says XML parse error"):
         load_robot(broken)
     armless = tmp_path / "armless.xml"
     armless.write_text("<mujoco><worldbody><body name='hand'><joint name='j'/><geom size='0.1'/></body>"
