@@ -31,7 +31,8 @@ Pipeline (all in the Panda base frame):
 Example::
 
     >>> import numpy as np
-    >>> from sim.scene.scene import Scene
+    >>> from sim.robot.collision import SelfCollisionSummary
+from sim.scene.scene import Scene
     >>> from sim.control.trajectory import TimedTrajectory
     >>> scene = Scene()
     >>> X = np.stack([np.linspace(0.35, 0.55, 30), np.zeros(30), np.full(30, 0.3)], 1)
@@ -52,6 +53,7 @@ import numpy as np
 from sim.control.contacts import ContactWatch, ContactWatches
 from sim.control.ik import ConstantVelocityLimit, IKStep
 from sim.control.trajectory import TimedTrajectory
+from sim.robot.collision import SelfCollisionSummary
 from sim.scene.scene import Scene
 
 __all__ = ["Tracker", "TrackerConfig", "Rollout", "JointPlan", "TOOL_DOWN"]
@@ -85,6 +87,10 @@ class TrackerConfig:
     reach_tolerance: float = 0.01
     #: IK iterations allowed to bring the tool to the start node.
     start_iterations: int = 400
+    #: A plan starts where the IK is at rest (every joint's step below this, rad/s): the start pose
+    #: meets the tool's orientation too, so the first tick commands no jump (libfranka wants a
+    #: motion to leave rest smoothly). At most ``start_iterations`` more IK steps are taken.
+    start_rest_velocity: float = 1e-3
 
 
 @dataclass
@@ -124,6 +130,11 @@ class Rollout:
     #: Per contact watch (the keys of ``contacts``), the largest normal force (N) of one of
     #: its contacts at each tick, one row per tick (0 without contact).
     contact_force: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The plan's commanded joint velocities (rad/s), one row per tick (:attr:`JointPlan.qd`).
+    qd_ref: np.ndarray | None = None
+    #: The deepest overlap of two robot geoms over the achieved configurations
+    #: (:class:`sim.robot.collision.SelfCollisionSummary`), ``None`` when not looked for.
+    self_collision: SelfCollisionSummary | None = None
 
     def max_velocity_ratio(self) -> float:
         """Largest ``|qd_i| / qd_max_i`` of an arm joint over the rollout (1 = at the limit)."""
@@ -225,8 +236,12 @@ class Tracker:
     def _tcp(self) -> np.ndarray:
         return self.configuration.data.site_xpos[self.ik_scene.index.tcp_site].copy()
 
-    def solve_start(self, p0: np.ndarray) -> tuple[np.ndarray, float]:
-        """Joint angles (7,) that put the TCP at ``p0`` pointing down, and the residual (m)."""
+    def solve_start(self, p0: np.ndarray, at_rest: bool = False) -> tuple[np.ndarray, float]:
+        """Joint angles (7,) that put the TCP at ``p0`` pointing down, and the residual (m).
+
+        With ``at_rest`` the IK goes on until its step is below ``config.start_rest_velocity``
+        (the orientation and posture settled too), so a plan from there starts at rest.
+        """
         self.configuration.update(self._home_q.copy())
         self.posture_task.set_target(self._home_q.copy())
         self._set_target(p0)
@@ -235,6 +250,11 @@ class Tracker:
             self._ik_step(dt)
             if np.linalg.norm(self._tcp() - p0) < 1e-4:
                 break
+        if at_rest:
+            for _ in range(self.config.start_iterations):
+                v = self._ik_step(dt)
+                if np.max(np.abs(v[self._ik_dadr])) < self.config.start_rest_velocity:
+                    break
         return self.configuration.q[self._ik_qadr].copy(), float(np.linalg.norm(self._tcp() - p0))
 
     def reach_errors(self, points: np.ndarray) -> np.ndarray:
@@ -249,7 +269,7 @@ class Tracker:
     def plan(self, trajectory: TimedTrajectory) -> JointPlan:
         """The joint reference for ``trajectory`` (base frame) at the control rate."""
         dt = self.config.control_dt
-        q0, start_error = self.solve_start(trajectory.position(0.0))
+        q0, start_error = self.solve_start(trajectory.position(0.0), at_rest=True)
         n = int(np.ceil((trajectory.duration + self.config.settle_time) / dt)) + 1
         times = np.arange(n) * dt
         targets = trajectory.position(times)
@@ -290,6 +310,7 @@ class Tracker:
             reference_tcp=plan.tcp, q=np.full((n, 7), np.nan), q_ref=plan.q,
             duration=trajectory.duration, start_error=plan.start_error, joint_ranges=idx.joint_ranges,
             qd=np.zeros((n, 7)), velocity_limits=np.asarray(scene.robot.spec.velocity_limits, float),
+            qd_ref=plan.qd,
         )
         stops = self._prop_end_stops()
         stop_max = np.zeros(len(stops))
@@ -336,6 +357,9 @@ class Tracker:
         rollout.contacts = {w.name: w.summary(cfg.control_dt) for w in watches.watches}
         names = [m.joint(int(j)).name for j in self._prop_joint_ids()]
         rollout.prop_end_stops = {nm: round(max(0.0, float(v)), 6) for nm, v in zip(names, stop_max)}
+        checker = scene.robot.self_collision
+        if checker is not None:  # the arm never collides with itself in the scene: looked for on its own model
+            rollout.self_collision = checker.over(rollout.times, rollout.q)
         return rollout
 
     def _prop_joint_ids(self) -> list[int]:

@@ -102,6 +102,10 @@ class SelfCollision:
         colliding = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
         m.geom_contype[colliding] = 1
         m.geom_conaffinity[colliding] = 1
+        for name in ("body_contype", "body_conaffinity"):  # the broad phase's per-body masks, compiled from them
+            if hasattr(m, name):
+                mask = getattr(m, name)
+                mask[np.unique(m.geom_bodyid[colliding])] = 1
         m.geom_margin[:] = 0.0
         m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
         self.data = mujoco.MjData(m)

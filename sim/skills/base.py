@@ -263,12 +263,22 @@ def _jsonify(value: Any) -> Any:
 
 
 def polyline_path(keys: Any, via_keys: Sequence[int], n_nodes: int = 100) -> tuple[np.ndarray, list[int]]:
-    """Straight segments through the corner points ``keys`` (K, 3), ``n_nodes`` nodes spread
-    uniformly along the length, and the nodes on which the keys ``via_keys`` land exactly."""
+    """Straight segments through the corner points ``keys`` (K, 3), ``n_nodes`` nodes, and the nodes on
+    which the keys ``via_keys`` land exactly.
+
+    The nodes are spread uniformly in time at a constant mean speed, each segment traversed on a
+    minimum-jerk profile :math:`s(\tau) = 10\tau^3 - 15\tau^4 + 6\tau^5` (Flash and Hogan, 1985):
+    the tool comes to rest at every corner, as an arm must to turn one without an unbounded
+    acceleration (a corner taken at speed asks more than libfranka allows, :mod:`sim.verdict.motion`).
+    """
     keys = np.asarray(keys, float)
     s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))]
     t = np.linspace(0.0, s[-1], n_nodes)
-    X = np.stack([np.interp(t, s, keys[:, k]) for k in range(keys.shape[1])], axis=1)
+    seg = np.clip(np.searchsorted(s, t, side="right") - 1, 0, len(keys) - 2)
+    length = np.where(s[seg + 1] > s[seg], s[seg + 1] - s[seg], 1.0)
+    tau = np.clip((t - s[seg]) / length, 0.0, 1.0)
+    profile = tau ** 3 * (10.0 - 15.0 * tau + 6.0 * tau ** 2)
+    X = keys[seg] + profile[:, None] * (keys[seg + 1] - keys[seg])
     nodes = [int(np.clip(np.argmin(np.abs(t - s[i])), 1, n_nodes - 2)) for i in via_keys]
     X[nodes] = keys[list(via_keys)]
     return X, nodes

@@ -13,8 +13,10 @@ least 0.07 m apart.
 **Capture** is magnetic: a magnet is captured when a hand geom (or an already held
 magnet) comes within :data:`CAPTURE_RANGE` of it (contact detected through the magnet
 geom's margin, no force in that band). Capture activates a weld equality between the
-hand and the magnet that draws it onto the side of the fingers (its "slot" on the hand),
-where it rides out of the way of the next pick; a held magnet no longer collides.
+tool centre's body and the magnet that draws it onto the side of the fingers (its "slot",
+placed relative to the tool centre: 1.8 cm above it, beside the pads), where it rides out of
+the way of the next pick; a held magnet no longer collides. The slot follows the tool centre
+whatever hand the robot has (a model whose hand is part of its last link included).
 
 **Predicate**: success when both magnets are captured and *lifted*: after its capture
 the tool rose at least :data:`MIN_LIFT` above the magnet's resting top face (``lift_m``),
@@ -26,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Sequence
 
+import mujoco
 import numpy as np
 from dm_control import mjcf
 
@@ -51,13 +54,29 @@ CAPTURE_RANGE = 0.004
 MIN_LIFT = 0.01
 #: Slot poses of held magnets in the hand frame: (pos, quat wxyz), on either finger side.
 SLOTS = (
-    ((0.0105 + MAGNET_THICKNESS / 2 + 0.001, 0.0, 0.085), (0.7071068, 0.0, 0.7071068, 0.0)),
-    (((-0.0105 - MAGNET_THICKNESS / 2 - 0.001), 0.0, 0.085), (0.7071068, 0.0, -0.7071068, 0.0)),
+    ((0.0105 + MAGNET_THICKNESS / 2 + 0.001, 0.0, -0.0184), (0.7071068, 0.0, 0.7071068, 0.0)),
+    (((-0.0105 - MAGNET_THICKNESS / 2 - 0.001), 0.0, -0.0184), (0.7071068, 0.0, -0.7071068, 0.0)),
 )
+"""Each magnet's slot in the tool centre's frame: beside the fingertip pads (21 mm wide), 18.4 mm
+above the tool centre, the disc standing on edge."""
 MAGNET_COLORS = ((0.55, 0.25, 0.75, 1.0), (0.15, 0.35, 0.85, 1.0))
 #: Smallest block centre separation in base x or in base y that the hand fits (m):
 #: hand half-size (0.022 m along x, 0.10 m along y) + block half-size + 1 cm.
 HAND_CLEAR_X, HAND_CLEAR_Y = 0.022 + 0.03 + 0.01, 0.10 + 0.03 + 0.01
+
+
+def _rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
+    if np.array_equal(quat, [1.0, 0.0, 0.0, 0.0]):
+        return v
+    out = np.zeros(3)
+    mujoco.mju_rotVecQuat(out, v, quat / np.linalg.norm(quat))
+    return out
+
+
+def _quat_mul(a: np.ndarray, b: Sequence[float]) -> list[float]:
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, a / np.linalg.norm(a), np.asarray(b, float))
+    return out.tolist()
 
 
 @dataclass(frozen=True)
@@ -130,13 +149,17 @@ class PickingLayout(SkillLayout):
         return out
 
     def connect(self, arena: mjcf.RootElement, robot: "Robot", props: Sequence[Prop]) -> None:
-        """A weld (inactive until capture) from the hand to each magnet, onto its slot."""
-        hand = robot.mjcf_model.find("body", robot.spec.hand_body)
+        """A weld (inactive until capture) from the tool centre's body to each magnet, onto its slot."""
+        site = robot.mjcf_model.find("site", robot.spec.tcp_site)
+        body = site.parent
+        site_pos = np.zeros(3) if site.pos is None else np.asarray(site.pos, float)
+        site_quat = np.array([1.0, 0.0, 0.0, 0.0]) if site.quat is None else np.asarray(site.quat, float)
         for i, magnet in enumerate(p for p in props if isinstance(p, Magnet)):
-            pos, quat = SLOTS[i]
+            offset, quat = SLOTS[i]
+            pos = site_pos + _rotate(site_quat, np.asarray(offset, float))
             magnet.weld = arena.equality.add(
-                "weld", name=f"magnet_{i}_weld", body1=hand, body2=magnet.frame, active=False,
-                relpose=[*pos, *quat], solref=[0.02, 1.0],
+                "weld", name=f"magnet_{i}_weld", body1=body, body2=magnet.frame, active=False,
+                relpose=[*pos, *(_quat_mul(site_quat, quat) if site.quat is not None else quat)], solref=[0.02, 1.0],
             )
 
     def randomized(self, start: np.ndarray, offsets: Callable[[int], np.ndarray]) -> "PickingLayout":
@@ -274,9 +297,9 @@ class PickingMonitor(TaskMonitor):
 
     def _slot_error(self, i: int) -> float:
         d = self.scene.data
-        hand = self.scene.index.hand_body
+        tcp = self.scene.index.tcp_site
         pos, _ = SLOTS[i]
-        want = d.xpos[hand] + d.xmat[hand].reshape(3, 3) @ np.asarray(pos)
+        want = d.site_xpos[tcp] + d.site_xmat[tcp].reshape(3, 3) @ np.asarray(pos)
         return float(np.linalg.norm(d.xpos[self.magnet_bodies[i]] - want))
 
     def result(self) -> tuple[bool, dict[str, Any]]:

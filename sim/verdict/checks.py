@@ -35,6 +35,14 @@ check                   passes when
                         ``end_stop_tolerance_m``
 ``physics_stable``      MuJoCo warnings (count, plus 1 for a diverged state) are at most
                         ``max_physics_warnings``
+``joint_acceleration``  the largest commanded joint acceleration over the robot's limit
+                        (ratio) is at most ``max_acceleration_ratio``
+``joint_jerk``          the largest commanded joint jerk over the robot's limit (ratio) is
+                        at most ``max_jerk_ratio``
+``motion_at_rest``      the plan's final joint velocity and acceleration over the limits
+                        (ratio) are at most ``max_rest_ratio``
+``self_collision``      the deepest overlap (m) of two robot geoms that are not parent and
+                        child, over the rollout, is at most ``max_self_penetration_m``
 ======================  ==============================================================
 
 A report of the older schema ``mccb.sim.report/1`` has no ``checks``: :func:`checks_of`
@@ -191,6 +199,17 @@ for _check in (
     Check("physics_stable", "warnings", "max_physics_warnings",
           lambda r: int(sum(r["physics_warnings"].values())) + int(bool(r["unstable"])),
           "MuJoCo gave no warning and the state stayed finite"),
+    Check("joint_acceleration", "x", "max_acceleration_ratio",
+          lambda r: r.get("commanded_motion", {}).get("max_joint_acceleration_ratio", 0.0),
+          "no commanded joint acceleration was past the robot's limit (libfranka's necessary condition)"),
+    Check("joint_jerk", "x", "max_jerk_ratio",
+          lambda r: r.get("commanded_motion", {}).get("max_joint_jerk_ratio", 0.0),
+          "no commanded joint jerk was past the robot's limit (libfranka's necessary condition)"),
+    Check("motion_at_rest", "x", "max_rest_ratio", lambda r: r.get("commanded_motion", {}).get("rest_ratio", 0.0),
+          "the commanded motion ended at rest"),
+    Check("self_collision", "m", "max_self_penetration_m",
+          lambda r: (r.get("self_collision") or {}).get("max_penetration_m", 0.0),
+          "no two robot bodies that are not parent and child overlapped"),
 ):
     CHECKS[_check.name] = _check
 del _check

@@ -40,6 +40,22 @@ Why each default:
     The props' stops are soft: a peg pressed fully home sinks up to ~1 mm into its stop as
     the tool arrives; 3 mm (a tenth of the default 30 mm peg travel) means it was rammed
     into the stop, which would break the real peg or its base.
+``max_acceleration_ratio = 1.0``, ``max_jerk_ratio = 1.0``
+    Largest commanded joint acceleration and jerk as fractions of the robot's limits (the Panda's
+    16.5 to 22 rad/s^2 and 50,000 rad/s^3, the FR3's 10 rad/s^2 and 5,000 rad/s^3, or an
+    adapter's own; :mod:`sim.robot.franka`): libfranka aborts a motion past them
+    (frankaemika/docs ``control_parameters.rst``, "necessary conditions"); see
+    :mod:`sim.verdict.motion` for how they are measured.
+``max_rest_ratio = 0.05``
+    The commanded joint velocity and acceleration when the plan ends, as fractions of the limits:
+    libfranka wants a motion to end at rest. The plan holds its last node for the tracker's
+    settle time, so a plan that converged ends below 1e-3; 5 % means the arm is still moving
+    when the motion ends.
+``max_self_penetration_m = 0.001``
+    Deepest overlap of two robot geoms that are not parent and child
+    (:mod:`sim.robot.collision`) over the rollout: the scene never lets the arm collide with
+    itself, so a pose that puts the hand through the wrist is looked for apart. Faces that
+    touch (a hand on its flange) overlap by a few tenths of a millimetre at most.
 ``max_physics_warnings = 0``
     Any MuJoCo warning (contact buffer full, bad acceleration, ...) or a diverged state
     means the numbers above cannot be trusted.
@@ -55,6 +71,7 @@ from typing import Any
 
 from mccb.files import Fields, read_json
 from sim.exceptions import InvalidLimitsError
+from sim.robot.collision import PENETRATION_TOLERANCE
 
 __all__ = ["Limits", "DEFAULT_LIMITS", "InvalidLimitsError"]
 
@@ -72,6 +89,10 @@ class Limits:
     max_velocity_ratio: float = 1.0
     end_stop_tolerance_m: float = 0.003
     max_physics_warnings: int = 0
+    max_acceleration_ratio: float = 1.0
+    max_jerk_ratio: float = 1.0
+    max_rest_ratio: float = 0.05
+    max_self_penetration_m: float = PENETRATION_TOLERANCE
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

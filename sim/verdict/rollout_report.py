@@ -41,6 +41,21 @@ key                            meaning
 ``layout``                     the scene's layout (skill frame, prop positions)
 ``robot_model``                path of the robot MJCF used
 ``robot``                      name of the robot adapter used (:mod:`sim.robot.adapters`)
+``robot_check``                the robot as loaded: ``adapter``, ``arm`` (whose limits:
+                               ``panda``, ``fr3`` or the adapter's), ``limits_source``,
+                               ``tcp_site``, ``tcp_from_flange_m`` (the tool centre's
+                               distance from the flange), ``tcp_placed`` (at the fingertip
+                               pads, the model's site, the adapter's offset), and the home
+                               pose's ``home_self_penetration_m``, ``home_tool_angle_deg``,
+                               ``tcp_between_fingers`` (:func:`sim.robot.model.check_robot`)
+``commanded_motion``           the joint plan against libfranka's requirements
+                               (:mod:`sim.verdict.motion`): ``max_joint_acceleration_ratio``,
+                               ``max_joint_jerk_ratio``, ``rest_ratio`` (over the robot's
+                               limits), ``max_joint_acceleration_rad_s2`` and
+                               ``max_joint_jerk_rad_s3`` per joint
+``self_collision``             ``{max_penetration_m, pair, time_s}``: the deepest overlap of
+                               two robot geoms over the rollout, the bodies and when
+                               (``pair`` ``null`` below the tolerance)
 ``video``                      path of the rendered video, or ``null``
 ``video_frames``               frames in the video (one per ``1/fps`` s simulated), or
                                ``null``
@@ -60,6 +75,7 @@ from sim.robot.model import Robot
 from sim.skills.base import SkillLayout
 from sim.verdict.checks import evaluate
 from sim.verdict.limits import DEFAULT_LIMITS, Limits
+from sim.verdict.motion import commanded_motion
 
 __all__ = ["build_report", "ViaTargets", "via_window", "via_point_checks", "unreachable_nodes", "SCHEMA",
            "REQUIRED_KEYS", "VIA_WINDOW_MIN_S", "VIA_WINDOW_NODES"]
@@ -117,6 +133,13 @@ def unreachable_nodes(rollout: Rollout, trajectory: TimedTrajectory, tolerance: 
         if np.linalg.norm(rollout.reference_tcp[k] - rollout.planned[k]) > tolerance:
             out.append(n)
     return out
+
+
+def _commanded(rollout: Rollout, robot: Robot | None, dt: float) -> dict[str, Any] | None:
+    if rollout.qd_ref is None or robot is None:
+        return None
+    lim = robot.spec.limits
+    return commanded_motion(rollout.qd_ref[1:], dt, lim.acceleration, lim.jerk, lim.velocity)
 
 
 @dataclass(frozen=True)
@@ -189,6 +212,9 @@ def build_report(layout: SkillLayout, trajectory: TimedTrajectory, rollout: Roll
         "layout": layout.to_dict(),
         "robot_model": robot_model,
         "robot": robot_name,
+        "robot_check": None if robot is None else robot.summary(),
+        "commanded_motion": _commanded(rollout, robot, control_dt),
+        "self_collision": None if rollout.self_collision is None else rollout.self_collision.to_dict(),
         "video": video,
     }
     rep["checks"] = evaluate(rep, limits)
