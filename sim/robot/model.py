@@ -228,10 +228,8 @@ def _tool_frame(root: mjcf.RootElement, adapter: RobotAdapter, hand_name: str, m
     if np.allclose(hand_rot, frame_rot, atol=1e-12) and np.allclose(hand_pos, frame_pos, atol=1e-12):
         return _ToolFrame(hand_name, tuple(float(v) for v in point), None, placed)
     world = frame_pos + frame_rot @ point
-    rel = np.zeros(9)
-    mujoco.mju_mulMatTMat(rel, hand_rot.reshape(9).copy(), frame_rot.reshape(9).copy(), 3, 3, 3)
     quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, rel)
+    mujoco.mju_mat2Quat(quat, (hand_rot.T @ frame_rot).reshape(9))
     return _ToolFrame(hand_name, tuple(float(v) for v in hand_rot.T @ (world - hand_pos)), tuple(quat), placed)
 
 
