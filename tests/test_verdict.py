@@ -56,14 +56,17 @@ def _scenario(name):
     if name == "reachable":  # a detour to 1.4 cm beyond the arm's tool-down reach
         layout, keys, via = _pick_keys()
         # Stretched to its boundary the arm also runs its joints ~5-9 % over Franka's speed
-        # limits (the joint_velocity check rightly flags that too); allow 20 % here.
-        limits = Limits(max_velocity_ratio=1.2)
+        # limits, and where the IK saturates its plan jumps (acceleration 20x the limit), lags
+        # (35 mm) and is still moving when it ends: those checks rightly flag it too; loosened here.
+        limits = Limits(max_velocity_ratio=1.2, max_acceleration_ratio=30.0, max_tracking_error_m=0.05,
+                        max_rest_ratio=0.5)
         return layout, np.insert(keys, len(keys) - 1, [0.81, 0.15, 0.17], axis=0), via, limits
     if name == "contact_force":  # back down onto the first (emptied) block, 15 mm into it
         layout, keys, via = _pick_keys()
         m1 = np.asarray(layout.magnets[0])
         detour = [m1 + [0, 0, 0.05], m1 - [0, 0, 0.008 + 0.015], m1 + [0, 0, 0.05]]
-        return layout, np.insert(keys, len(keys) - 1, detour, axis=0), via, None
+        # the IK stopped by the table clearance also jerks the plan (1.3x the acceleration limit)
+        return layout, np.insert(keys, len(keys) - 1, detour, axis=0), via, Limits(max_acceleration_ratio=2.0)
     if name == "end_stops":  # the first peg is rammed 15 mm past its pressed-in height
         layout = PressingLayout()
         keys, via = layout.keypoints()

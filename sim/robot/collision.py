@@ -27,13 +27,10 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import Any, Sequence
 
 import mujoco
 import numpy as np
-
-if TYPE_CHECKING:  # pragma: no cover
-    from sim.robot.model import Robot
 
 __all__ = ["SelfCollision", "PENETRATION_TOLERANCE", "SelfCollisionSummary"]
 
@@ -113,8 +110,8 @@ class SelfCollision:
         self.home = np.asarray(home, float)
 
     @classmethod
-    def of(cls, robot: "Robot") -> "SelfCollision":
-        """The checker of a loaded robot (built from its MJCF before it is attached to a scene)."""
+    def of(cls, robot: Any) -> "SelfCollision":
+        """The checker of a loaded :class:`sim.robot.model.Robot` (built from its MJCF before it is attached)."""
         return cls(robot.alone_xml, robot.alone_assets, robot.spec.arm_joints, robot.spec.gripper_body,
                    robot.spec.home)
 
