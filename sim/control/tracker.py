@@ -31,8 +31,7 @@ Pipeline (all in the Panda base frame):
 Example::
 
     >>> import numpy as np
-    >>> from sim.robot.collision import SelfCollisionSummary
-from sim.scene.scene import Scene
+    >>> from sim.scene.scene import Scene
     >>> from sim.control.trajectory import TimedTrajectory
     >>> scene = Scene()
     >>> X = np.stack([np.linspace(0.35, 0.55, 30), np.zeros(30), np.full(30, 0.3)], 1)
@@ -54,13 +53,13 @@ from sim.control.contacts import ContactWatch, ContactWatches
 from sim.control.ik import ConstantVelocityLimit, IKStep
 from sim.control.trajectory import TimedTrajectory
 from sim.robot.collision import SelfCollisionSummary
+from sim.robot.home import TOOL_DOWN
 from sim.scene.scene import Scene
 
 __all__ = ["Tracker", "TrackerConfig", "Rollout", "JointPlan", "TOOL_DOWN"]
 
-#: Tool pointing down: TCP frame rotation in the base frame (x forward, z down).
-TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-#: ``TOOL_DOWN`` as mink's rotation, converted once (not at every control tick's target).
+#: The tool pointing down, x forward (:data:`sim.robot.home.TOOL_DOWN`, which the robot's home pose is made to
+#: hold) as mink's rotation, converted once (not at every control tick's target).
 _TOOL_DOWN_SO3 = mink.SO3.from_matrix(TOOL_DOWN)
 
 _WARNINGS = {int(v): k for k, v in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING"}

@@ -23,7 +23,8 @@ the model for a scene:
 * every colliding arm geom gets ``contype=2, conaffinity=1`` (the scene's convention: the
   arm touches world and props, never itself);
 * ``gravcomp="1"`` on every moving body, keyframes removed (the scene adds props); a ``home``
-  keyframe becomes :attr:`RobotSpec.home`.
+  keyframe becomes :attr:`RobotSpec.home`, its last joint turned where its tool is turned about its
+  axis from how the tracker holds it (:mod:`sim.robot.home`: Menagerie's home keyframe, 90 deg).
 
 Then **the model is checked** (:func:`check_robot`), in its home pose: no two robot geoms
 penetrate each other (:mod:`sim.robot.collision`), the tool centre lies between the fingers,
@@ -42,6 +43,7 @@ Example::
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,13 +57,12 @@ from sim.robot.adapters import RobotAdapter, resolve_robot
 from sim.robot.collision import PENETRATION_TOLERANCE, SelfCollision
 from sim.robot.fingers import find_fingertips
 from sim.robot.franka import ARM_JOINTS, PANDA, READY_POSE, VELOCITY_LIMITS, JointLimits
+from sim.robot.home import TOOL_DOWN_TOLERANCE_DEG, HeldHome, hold_the_tool, tool_tilt_deg
 from sim.robot.kinematics import dh_constants, franka_mismatch
 from sim.robot.mjcf_read import read_mjcf
 
 __all__ = ["Robot", "RobotSpec", "RobotCheck", "load_robot", "check_robot", "TOOL_DOWN_TOLERANCE_DEG"]
 
-#: Largest angle (deg) between the tool's axis in the home pose and straight down.
-TOOL_DOWN_TOLERANCE_DEG = 10.0
 
 
 @dataclass(frozen=True)
@@ -94,10 +95,15 @@ class RobotCheck:
     self_penetration_m: float
     tool_angle_deg: float
     tcp_between_fingers: bool | None
+    #: The given home pose's tool yaw (deg) and how far its last joint was turned to hold the tool
+    #: x forward (deg; :mod:`sim.robot.home`).
+    home_tool_yaw_deg: float = 0.0
+    home_turned_deg: float = 0.0
 
     def to_dict(self) -> dict:
         return {"home_self_penetration_m": round(self.self_penetration_m, 6),
-                "home_tool_angle_deg": round(self.tool_angle_deg, 3), "tcp_between_fingers": self.tcp_between_fingers}
+                "home_tool_angle_deg": round(self.tool_angle_deg, 3), "tcp_between_fingers": self.tcp_between_fingers,
+                "home_tool_yaw_deg": self.home_tool_yaw_deg, "home_turned_deg": self.home_turned_deg}
 
 
 @dataclass
@@ -242,7 +248,7 @@ def check_robot(robot: Robot, path: Path | None = None) -> RobotCheck:
             line that says which.
     """
     path = robot.source if path is None else path
-    where = f"robot {robot.adapter.name if robot.adapter else str(path)!r} ({Path(path).name})"
+    where = _where(robot, path)
     spec = robot.spec
     m = mujoco.MjModel.from_xml_string(robot.alone_xml, robot.alone_assets)
     d = mujoco.MjData(m)
@@ -255,8 +261,7 @@ def check_robot(robot: Robot, path: Path | None = None) -> RobotCheck:
                               f"other by {depth * 1e3:.1f} mm (more than {PENETRATION_TOLERANCE * 1e3:.0f} mm): the "
                               "robot collides with itself (a hand mounted inside the wrist?)")
     tcp = m.site(spec.tcp_site).id
-    axis = d.site_xmat[tcp].reshape(3, 3)[:, 2]
-    angle = float(np.degrees(np.arccos(np.clip(-axis[2], -1.0, 1.0))))
+    angle = tool_tilt_deg(d.site_xmat[tcp])
     if angle > TOOL_DOWN_TOLERANCE_DEG:
         raise RobotModelError(f"{where}: in its home pose the tool points {angle:.1f} deg away from straight down "
                               f"(at most {TOOL_DOWN_TOLERANCE_DEG:.0f} deg): give a home pose that points it down "
@@ -269,6 +274,10 @@ def check_robot(robot: Robot, path: Path | None = None) -> RobotCheck:
         raise RobotModelError(f"{where}: its tool centre {spec.tcp_site!r} is not between the fingers (it lies "
                               f"{_outside(tips) * 1e3:.1f} mm outside the fingertip pads' extent)")
     return RobotCheck(self_penetration_m=depth, tool_angle_deg=angle, tcp_between_fingers=between)
+
+
+def _where(robot: Robot, path: Path) -> str:
+    return f"robot {robot.adapter.name if robot.adapter else str(path)!r} ({Path(path).name})"
 
 
 def _outside(tips) -> float:
@@ -285,8 +294,9 @@ def _stat(path: Path | None) -> tuple:
         return (str(path),)
 
 
-#: Per (adapter, files): the tool frame, the model check and the self-collision checker, found once.
-_PREPARED: dict[tuple, tuple[_ToolFrame | None, RobotCheck, SelfCollision]] = {}
+#: Per (adapter, files): the tool frame, the model check, the self-collision checker, the tool centre's
+#: distance from the flange and the home pose held, found once.
+_PREPARED: dict[tuple, tuple[_ToolFrame | None, RobotCheck, SelfCollision, float, HeldHome]] = {}
 
 
 def load_robot(robot: "str | Path | RobotAdapter | None" = None) -> Robot:
@@ -432,33 +442,35 @@ def load_robot(robot: "str | Path | RobotAdapter | None" = None) -> Robot:
     robot = Robot(mjcf_model=root, spec=spec, source=path, adapter=adapter, alone_xml=alone_xml,
                   alone_assets=alone_assets)
     if prepared is not None and prepared[0] == frame:
-        _, check, robot.self_collision, from_flange = prepared
-        robot.spec = RobotSpec(**{**spec.__dict__, "tcp_from_flange_m": from_flange})
+        _, check, robot.self_collision, from_flange, held = prepared
+        robot.spec = RobotSpec(**{**spec.__dict__, "tcp_from_flange_m": from_flange, "home": held.home})
         robot.check = check
         return robot
-    robot.self_collision = SelfCollision(alone_xml, alone_assets, spec.arm_joints, hand_name, spec.home)
+    alone = mujoco.MjModel.from_xml_string(alone_xml, alone_assets)
+    held = hold_the_tool(alone, spec.arm_joints, tcp_name, spec.home, _where(robot, path))
+    robot.self_collision = SelfCollision(alone_xml, alone_assets, spec.arm_joints, hand_name, held.home)
     flange_site = None
     if adapter.flange_site is not None and hand_path is not None:
         flange_site = root.find("site", adapter.flange_site).full_identifier
-    from_flange = _tcp_from_flange(robot, adapter.flange_body, flange_site)
-    robot.spec = RobotSpec(**{**spec.__dict__, "tcp_from_flange_m": from_flange})
-    robot.check = check_robot(robot, path)
-    _PREPARED[key] = (frame, robot.check, robot.self_collision, from_flange)
+    from_flange = _tcp_from_flange(alone, robot.spec, adapter.flange_body, flange_site)
+    robot.spec = RobotSpec(**{**spec.__dict__, "tcp_from_flange_m": from_flange, "home": held.home})
+    robot.check = dataclasses.replace(check_robot(robot, path), home_tool_yaw_deg=held.given_yaw_deg,
+                                      home_turned_deg=held.turned_deg)
+    _PREPARED[key] = (frame, robot.check, robot.self_collision, from_flange, held)
     return robot
 
 
-def _tcp_from_flange(robot: Robot, flange_body: str, flange_site: str | None) -> float:
-    """The tool centre's distance (m) from the flange: the flange site, else the flange body's origin
-    (the hand body's where the model has no body of that name)."""
-    m = mujoco.MjModel.from_xml_string(robot.alone_xml, robot.alone_assets)
+def _tcp_from_flange(m: mujoco.MjModel, spec: RobotSpec, flange_body: str, flange_site: str | None) -> float:
+    """The tool centre's distance (m) from the flange in the robot alone ``m``: from the flange site, else the
+    flange body's origin (the hand body's where the model has no body of that name)."""
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
-    tcp = d.site_xpos[m.site(robot.spec.tcp_site).id]
+    tcp = d.site_xpos[m.site(spec.tcp_site).id]
     if flange_site is not None:
         origin = d.site_xpos[m.site(flange_site).id]
     else:
         try:
             origin = d.xpos[m.body(flange_body).id]
         except KeyError:
-            origin = d.xpos[m.body(robot.spec.hand_body).id]
+            origin = d.xpos[m.body(spec.hand_body).id]
     return float(np.linalg.norm(tcp - origin))
