@@ -53,13 +53,14 @@ from sim.control.contacts import ContactWatch, ContactWatches
 from sim.control.ik import ConstantVelocityLimit, IKStep
 from sim.control.online import SwitchedPath
 from sim.control.trajectory import TimedTrajectory
+from sim.robot.collision import SelfCollisionSummary
+from sim.robot.home import TOOL_DOWN
 from sim.scene.scene import Scene
 
 __all__ = ["Tracker", "TrackerConfig", "Rollout", "JointPlan", "TOOL_DOWN"]
 
-#: Tool pointing down: TCP frame rotation in the base frame (x forward, z down).
-TOOL_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
-#: ``TOOL_DOWN`` as mink's rotation, converted once (not at every control tick's target).
+#: The tool pointing down, x forward (:data:`sim.robot.home.TOOL_DOWN`, which the robot's home pose is made to
+#: hold) as mink's rotation, converted once (not at every control tick's target).
 _TOOL_DOWN_SO3 = mink.SO3.from_matrix(TOOL_DOWN)
 
 _WARNINGS = {int(v): k for k, v in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING"}
@@ -86,6 +87,10 @@ class TrackerConfig:
     reach_tolerance: float = 0.01
     #: IK iterations allowed to bring the tool to the start node.
     start_iterations: int = 400
+    #: A plan starts where the IK is at rest (every joint's step below this, rad/s): the start pose
+    #: meets the tool's orientation too, so the first tick commands no jump (libfranka wants a
+    #: motion to leave rest smoothly). At most ``start_iterations`` more IK steps are taken.
+    start_rest_velocity: float = 1e-3
 
 
 @dataclass
@@ -128,6 +133,11 @@ class Rollout:
     #: Per contact watch (the keys of ``contacts``), the largest normal force (N) of one of
     #: its contacts at each tick, one row per tick (0 without contact).
     contact_force: dict[str, np.ndarray] = field(default_factory=dict)
+    #: The plan's commanded joint velocities (rad/s), one row per tick (:attr:`JointPlan.qd`).
+    qd_ref: np.ndarray | None = None
+    #: The deepest overlap of two robot geoms over the achieved configurations
+    #: (:class:`sim.robot.collision.SelfCollisionSummary`), ``None`` when not looked for.
+    self_collision: SelfCollisionSummary | None = None
 
     def max_velocity_ratio(self) -> float:
         """Largest ``|qd_i| / qd_max_i`` of an arm joint over the rollout (1 = at the limit)."""
@@ -229,8 +239,12 @@ class Tracker:
     def _tcp(self) -> np.ndarray:
         return self.configuration.data.site_xpos[self.ik_scene.index.tcp_site].copy()
 
-    def solve_start(self, p0: np.ndarray) -> tuple[np.ndarray, float]:
-        """Joint angles (7,) that put the TCP at ``p0`` pointing down, and the residual (m)."""
+    def solve_start(self, p0: np.ndarray, at_rest: bool = False) -> tuple[np.ndarray, float]:
+        """Joint angles (7,) that put the TCP at ``p0`` pointing down, and the residual (m).
+
+        With ``at_rest`` the IK goes on until its step is below ``config.start_rest_velocity``
+        (the orientation and posture settled too), so a plan from there starts at rest.
+        """
         self.configuration.update(self._home_q.copy())
         self.posture_task.set_target(self._home_q.copy())
         self._set_target(p0)
@@ -239,6 +253,11 @@ class Tracker:
             self._ik_step(dt)
             if np.linalg.norm(self._tcp() - p0) < 1e-4:
                 break
+        if at_rest:
+            for _ in range(self.config.start_iterations):
+                v = self._ik_step(dt)
+                if np.max(np.abs(v[self._ik_dadr])) < self.config.start_rest_velocity:
+                    break
         return self.configuration.q[self._ik_qadr].copy(), float(np.linalg.norm(self._tcp() - p0))
 
     def reach_errors(self, points: np.ndarray) -> np.ndarray:
@@ -253,7 +272,7 @@ class Tracker:
     def plan(self, trajectory: TimedTrajectory) -> JointPlan:
         """The joint reference for ``trajectory`` (base frame) at the control rate."""
         dt = self.config.control_dt
-        q0, start_error = self.solve_start(trajectory.position(0.0))
+        q0, start_error = self.solve_start(trajectory.position(0.0), at_rest=True)
         n = int(np.ceil((trajectory.duration + self.config.settle_time) / dt)) + 1
         times = np.arange(n) * dt
         targets = trajectory.position(times)
@@ -311,7 +330,7 @@ class Tracker:
         plan = plan if plan is not None else self.plan(first)
         run = _Run(self, plan, path.duration, monitor, on_tick)
         q, qd, tcp, target = plan.q.copy(), plan.qd.copy(), plan.tcp.copy(), plan.target.copy()
-        run.rollout.planned, run.rollout.reference_tcp, run.rollout.q_ref = target, tcp, q
+        run.rollout.planned, run.rollout.reference_tcp, run.rollout.q_ref, run.rollout.qd_ref = target, tcp, q, qd
         dt, online, u_prev = self.config.control_dt, False, plan.q[0]
         for k in range(1, run.n):
             if controller(k - 1, float(plan.times[k - 1])) and not online:
@@ -374,6 +393,7 @@ class _Run:
             reference_tcp=plan.tcp, q=np.full((n, 7), np.nan), q_ref=plan.q,
             duration=duration, start_error=plan.start_error, joint_ranges=idx.joint_ranges,
             qd=np.zeros((n, 7)), velocity_limits=np.asarray(scene.robot.spec.velocity_limits, float),
+            qd_ref=plan.qd,
         )
         self.stops = tracker._prop_end_stops()
         self.stop_max = np.zeros(len(self.stops))
@@ -423,4 +443,7 @@ class _Run:
         rollout.contacts = {w.name: w.summary(self.tracker.config.control_dt) for w in self.watches.watches}
         names = [m.joint(int(j)).name for j in self.tracker._prop_joint_ids()]
         rollout.prop_end_stops = {nm: round(max(0.0, float(v)), 6) for nm, v in zip(names, self.stop_max)}
+        checker = self.scene.robot.self_collision
+        if checker is not None:  # the arm never collides with itself in the scene: looked for on its own model
+            rollout.self_collision = checker.over(rollout.times, rollout.q)
         return rollout
