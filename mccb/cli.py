@@ -242,5 +242,21 @@ def _report(prog: str, exc: BaseException) -> int:
     raise exc  # a bug in mccb: its traceback is what a report needs
 
 
+def entry() -> None:
+    """The ``mccb`` console script (and ``python -m mccb.cli``): :func:`main`, then the process exits.
+
+    After a signal the outputs are already removed and the line printed, so the process ends at
+    once (``os._exit``, after flushing) rather than in the interpreter's shutdown, which joins every
+    thread a library left behind: CI once saw an interrupted run print its line and then not end
+    within 120 s, a worker pool's management thread being the likely holder (not reproduced here).
+    """
+    code = main()
+    if signals.received() is not None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

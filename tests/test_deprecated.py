@@ -53,10 +53,10 @@ def test_track_keeps_its_old_keywords(tmp_path):
     X, via = PushingLayout().scripted_path(30)
     layout = PushingLayout()
     limits = Limits(max_contact_force_n=25.0)
-    new = sim.track(X, layout=layout, via_nodes=via, duration=2.0,
+    new = sim.track(X, layout=layout, via_nodes=via, duration=4.0,
                     settings=sim.RolloutSettings(robot=asset_path("panda.xml"), limits=limits).with_via_tolerance(0.02))
     with pytest.warns(DeprecationWarning, match="RolloutSettings"):
-        old = sim.track(X, layout=layout, via_nodes=via, duration=2.0, robot_xml=asset_path("panda.xml"), limits=limits,
+        old = sim.track(X, layout=layout, via_nodes=via, duration=4.0, robot_xml=asset_path("panda.xml"), limits=limits,
                         via_tolerance=0.02, report=tmp_path / "r.json")
     assert old.report == new.report
     assert json.loads((tmp_path / "r.json").read_text()) == json.loads(json.dumps(new.report))
@@ -92,6 +92,6 @@ def test_robot_xml_on_the_command_line_still_works(tmp_path, capsys):
     X, via = PushingLayout().scripted_path(30)
     np.save(tmp_path / "x.npy", X)
     code = main(["sim", "track", str(tmp_path / "x.npy"), "--skill", "pushing", "--via-nodes", str(via[0]),
-                 "--duration", "2", "--robot-xml", str(asset_path("panda.xml"))])
+                 "--duration", "4", "--robot-xml", str(asset_path("panda.xml"))])
     assert code == 0
     assert "--robot-xml is deprecated; use --robot PATH" in capsys.readouterr().err

@@ -180,7 +180,7 @@ def picking_traj(tmp_path_factory):
     X, via = PickingLayout().scripted_path(40)
     folder = tmp_path_factory.mktemp("traj")
     np.save(folder / "p.npy", X)
-    return folder / "p.npy", ["--skill", "picking", "--via-nodes", f"{via[0]},{via[1]}", "--duration", "2.5"]
+    return folder / "p.npy", ["--skill", "picking", "--via-nodes", f"{via[0]},{via[1]}", "--duration", "5"]
 
 
 @pytest.mark.parametrize("option, value, needle", [
@@ -219,7 +219,7 @@ def test_sim_track_replaces_its_report_only_with_force(picking_traj, tmp_path, c
 
 def test_a_rollout_that_cannot_fit_in_memory_is_refused_up_front(picking_traj, tmp_path, capsys):
     traj, args = picking_traj
-    args = [a if a != "2.5" else "1e7" for a in args]
+    args = [a if a != "5" else "1e7" for a in args]
     assert main(["sim", "track", str(traj), *args, "--report", str(tmp_path / "r.json")]) == 2
     err = _one_line(capsys)
     assert err.startswith("mccb sim track: error: --duration: 1 scene(s) of 1e+07 s need about")

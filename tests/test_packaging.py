@@ -137,7 +137,7 @@ def test_the_wheel_works_from_any_directory(tmp_path):
     assert out.returncode == 0, out.stderr
     listed, version, git = out.stdout.strip().splitlines()
     assert listed == ("['benchmark sim', 'compare', 'evaluate', 'reproduce', 'run', 'sim demonstrate', 'sim scene', "
-                      "'sim track']")
+                      "'sim track', 'stress']")
     assert git == "None"  # an installed wheel is no checkout: its results record no commit
     assert version == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert list(target.glob("sim/assets/*.xml")) and list(target.glob("sim/data/*_demos.mat"))

@@ -133,7 +133,7 @@ def test_a_user_panda_mjcf_gets_a_tcp_site_and_tracks(tmp_path):
     assert robot.mjcf_model.find("site", "tcp").pos.tolist() == [0.0, 0.0, TCP_OFFSET]
     layout = PickingLayout()
     X, via = layout.scripted_path(40)
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.5, settings=sim.RolloutSettings(robot=path))
+    result = sim.track(X, layout=layout, via_nodes=via, duration=5.0, settings=sim.RolloutSettings(robot=path))
     assert result.success and result.report["robot_model"] == str(path)
     m = result.scene.model
     assert m.body_gravcomp[m.body("panda/link4").id] == 1.0

@@ -35,7 +35,7 @@ def test_success_exits_0_and_writes_the_report(sim_picking_npy, tmp_path, capsys
     path, X, via = sim_picking_npy
     report = tmp_path / "r.json"
     code, out, err = _run([path, "--skill", "picking", "--via-nodes", f"{via[0]},{via[1]}",
-                           "--duration", "2.5", "--report", report], capsys)
+                           "--duration", "5", "--report", report], capsys)
     assert code == 0, err
     assert "SUCCESS" in out
     # stderr carries only the rollout's progress bar (as `mccb run`'s)
@@ -53,7 +53,7 @@ def test_a_failed_task_exits_1_and_names_unreachable_nodes(tmp_path, capsys):
     np.save(path, X)
     report = tmp_path / "r.json"
     code, out, _ = _run([path, "--skill", "picking", "--via-nodes", f"{via[0]},{via[1]}",
-                         "--duration", "2.5", "--report", report], capsys)
+                         "--duration", "5", "--report", report], capsys)
     assert code == 1
     assert "FAILED" in out and "unreachable nodes" in out
     rep = json.loads(report.read_text())

@@ -7,7 +7,7 @@ import numpy as np
 import sim
 from sim.skills import PickingLayout, PressingLayout, PushingLayout
 
-DURATION = 3.0
+DURATION = 5.0  # the scripted paths within Franka's joint accelerations (picking at 3 s asked 2.1x)
 
 
 def _track(layout, X, via):

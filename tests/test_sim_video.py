@@ -18,7 +18,7 @@ def sim_picking_video(tmp_path_factory):
     layout = PickingLayout()
     X, via = layout.scripted_path(40)
     path = tmp_path_factory.mktemp("video") / "picking.mp4"
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.0, video=sim.Video(path, 1, 4, "mccb"),
+    result = sim.track(X, layout=layout, via_nodes=via, duration=5.0, video=sim.Video(path, 1, 4, "mccb"),
                        settings=sim.RolloutSettings(camera="top"))
     return path, result
 
@@ -108,7 +108,7 @@ def test_failed_rollout_ends_on_a_red_banner_naming_the_failed_check(tmp_path):
     X = X.copy()
     X[:, 2] += 0.08  # never low enough to press a peg
     path = tmp_path / "failed.mp4"
-    result = sim.track(X, layout=layout, via_nodes=via, duration=2.0, video=path,
+    result = sim.track(X, layout=layout, via_nodes=via, duration=4.0, video=path,
                        settings=sim.RolloutSettings(fps=10, width=320, height=240))
     assert not result.success
     from sim.verdict.checks import verdict_line
