@@ -4,6 +4,7 @@ the closed loop coping where the open loop fails, the same results for any worke
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 
 import pytest
 
@@ -54,7 +55,8 @@ def test_a_tiny_sweep_writes_its_folder_and_the_closed_loop_copes_where_the_open
     runs = {}
     for workers in ("2", "1"):
         out = tmp_path / f"w{workers}"
-        assert main([*TINY, "--workers", workers, "--out", str(out)]) == 0  # the first method passed
+        junit = ["--junit", str(tmp_path / "stress.xml")] if workers == "1" else []
+        assert main([*TINY, "--workers", workers, "--out", str(out), *junit]) == 0  # the first method passed
         runs[workers] = out
     printed = capsys.readouterr().out
     assert "mid_move" in printed and "re-planning (mccb-paper-online)" in printed and "load average" in printed
@@ -71,6 +73,17 @@ def test_a_tiny_sweep_writes_its_folder_and_the_closed_loop_copes_where_the_open
     assert axis["first_failure"] == {"method": "mccb-paper", "level": 0.05, "scene": 0, "check": "via_points",
                                      "video": None}
     assert set(summary["versions"]) >= {"mccb", "mujoco", "numpy"} and summary["run"]["workers"] == 2
+    prov = summary["provenance"]  # as mccb run and mccb benchmark sim record it
+    assert (prov["seed"], prov["n_scenes"], prov["robot"]["adapter"]) == (0, 1, "embedded")
+    assert prov["environment"]["packages"]["mujoco"] and prov["data"]["demonstrations"]["pushing"]["sha256"]
+    # --junit: one testcase per scene, axis and level, named as pytest names a parameter
+    suite = ET.parse(tmp_path / "stress.xml").getroot().find("testsuite")
+    cases = {(c.get("classname"), c.get("name")): c for c in suite.iter("testcase")}
+    assert set(cases) == {("pushing.mccb-paper-online[embedded]", "scene_00[mid_move=0.05]"),
+                          ("pushing.mccb-paper[embedded]", "scene_00[mid_move=0.05]")}
+    assert cases[("pushing.mccb-paper-online[embedded]", "scene_00[mid_move=0.05]")].find("failure") is None
+    failure = cases[("pushing.mccb-paper[embedded]", "scene_00[mid_move=0.05]")].find("failure")
+    assert failure.get("message").startswith("via_points:") and suite.get("failures") == "1"
     scene = json.loads((runs["2"] / "axes" / "mid_move" / "0.05" / "mccb-paper-online" / "scene_00.json").read_text())
     assert len(scene["replans"]) == 1 and scene["move"]["prop"] == "box" and scene["report"]["success"]
     # the same results for any worker count: stress.json apart from the machine's part, every scene file

@@ -19,7 +19,7 @@ from mccb.progress import progress
 from sim.exceptions import SimError
 
 __all__ = ["import_simulator", "skill_names", "skill_type", "add_skill", "progress_bar", "add_robot", "add_limits",
-           "limits_of", "add_executor", "executor_of", "rollout_of", "check_camera", "CAMERA_HELP", "add_gate"]
+           "limits_of", "add_executor", "executor_of", "rollout_of", "check_camera", "CAMERA_HELP", "add_gate", "add_junit"]
 
 
 def import_simulator():
@@ -132,7 +132,12 @@ def add_gate(parser: argparse.ArgumentParser, what: str = "run folder (mccb run)
     parser.add_argument("--allow-different", action="store_true",
                         help="with --baseline: compare even when the seed, scene count, limits, robot or skills "
                              "differ (then a cell regressed when its success rate dropped)")
+    add_junit(parser)
+
+
+def add_junit(parser: argparse.ArgumentParser, name: str = "scene_XX") -> None:
+    """``--junit FILE``: the scenes' verdicts as JUnit XML (:mod:`sim.report.junit`)."""
     parser.add_argument("--junit", default=None, metavar="FILE",
                         help="also write a JUnit XML report for CI dashboards: one testcase per scene (classname "
-                             "skill.method[robot], name scene_XX), a failure naming the failed checks with value "
+                             f"skill.method[robot], name {name}), a failure naming the failed checks with value "
                              "and limit")

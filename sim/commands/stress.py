@@ -17,8 +17,8 @@ from pathlib import Path
 from mccb.cli import echo
 from mccb.commands import options
 from mccb.output import check_input_file
-from sim.commands import (add_executor, add_limits, add_robot, add_skill, executor_of, import_simulator, progress_bar,
-                          rollout_of)
+from sim.commands import (add_executor, add_junit, add_limits, add_robot, add_skill, executor_of, import_simulator,
+                          progress_bar, rollout_of)
 
 __all__ = ["HELP", "DESCRIPTION", "add_arguments", "run", "parse_levels"]
 
@@ -72,6 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_robot(p)
     add_limits(p)
     add_executor(p, unit="rollout")
+    add_junit(p, name="scene_XX[AXIS=LEVEL]")
 
 
 def _margins_table(summary: dict) -> str:
@@ -92,7 +93,9 @@ def run(args: argparse.Namespace) -> int:
     import_simulator()
     if args.demos is not None:
         check_input_file(args.demos, "--demos")
-    from sim.jobs.stress import StressConfig, run_stress  # deferred: mccb --help stays fast
+    from sim.jobs.regression import check_junit  # deferred: mccb --help stays fast
+    from sim.jobs.stress import StressConfig, run_stress
+    from sim.report.junit import write_junit
 
     levels = dict(args.levels)
     axes = args.axes if args.axes is not None else (list(levels) or None)
@@ -101,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
                           levels=levels, n_scenes=args.scenes, methods=tuple(args.methods), seed=args.seed,
                           out=args.out, video=args.video, force=args.force, rollout=rollout_of(args),
                           executor=executor_of(args, n_rollouts))
+    junit = None if args.junit is None else check_junit(args.junit, out=config.out_dir, force=args.force)
     result = run_stress(config, bar=progress_bar(f"{args.skill}: stress", unit="rollout"),
                         progress=lambda m: print(m, file=sys.stderr))
     summary = result.summary
@@ -114,6 +118,10 @@ def run(args: argparse.Namespace) -> int:
     echo(f"{run_info['rollouts']} rollouts in {run_info['wall_s']:.1f} s on {run_info['workers']} worker(s) "
          f"({os.cpu_count()} cores; load average {load[0]:.2f} at the start, {load[1]:.2f} at the end)")
     echo(f"wrote {Path(result.out) / 'stress.json'}")
+    if junit is not None:
+        write_junit(junit, result.cases, suite=f"mccb stress {args.skill}", properties=summary["provenance"],
+                    time_s=run_info["wall_s"])
+        echo(f"wrote {junit}")
     echo(f"report: {result.html}")
     first = summary["methods"][0]
     nominal_ok = all(axis["methods"][first]["margin"] is not None for axis in summary["axes"].values())

@@ -72,10 +72,12 @@ from sim.api import RolloutSettings, Video
 from sim.exceptions import SimInputError
 from sim.jobs.axes import AXES, Axis, Conditions, axis_names, check_axes
 from sim.jobs.budget import check_budget
-from sim.jobs.demonstrations import DemonstrationSet, load_demonstrations
+from sim.jobs.demonstrations import DemonstrationSet, embedded_path, load_demonstrations
 from sim.jobs.planning import plan_scene, reproduce_for
+from sim.jobs.provenance import demonstrations_data, job_provenance
 from sim.jobs.worker import make_sim_executor, process_simulator
 from sim.report.files import scene_files
+from sim.report.junit import SceneCases
 from sim.report.stress import AXES_DIR, write_stress_page
 from sim.report.traces import encode_trace
 from sim.robot.adapters import resolve_robot
@@ -393,6 +395,8 @@ class StressResult:
     summary: dict[str, Any]
     out: Path
     html: Path | None = None
+    #: Per axis, level and method, its scenes' verdicts (for :func:`sim.report.junit.write_junit`).
+    cases: list[SceneCases] = field(default_factory=list)
 
 
 def run_stress(config: StressConfig, *, executor: Executor | None = None, bar: Callable[[int], Any] | None = None,
@@ -419,6 +423,10 @@ def run_stress(config: StressConfig, *, executor: Executor | None = None, bar: C
         robot.locate()
         config = replace(config, rollout=replace(config.rollout, robot=robot))
     demos = load_demonstrations(config.skill, config.demos)
+    # before the work starts: the robot's model files are found and hashed (a missing one fails here)
+    provenance = job_provenance(seed=config.seed, n_scenes=config.n_scenes, rollout=config.rollout,
+                                data=demonstrations_data({config.skill: embedded_path(config.skill)
+                                                          if config.demos is None else config.demos}))
     # refused before anything is planned or runs: at most every (level, method, scene) is a rollout
     most = config.n_scenes * len(config.methods) * sum(len(levels) for _, levels in config.sweep())
     check_budget(demos.duration, most, what="the sweep (--scenes x levels x methods)")
@@ -439,6 +447,7 @@ def run_stress(config: StressConfig, *, executor: Executor | None = None, bar: C
             if own is not None:
                 own.close()
         summary = _summary(config, demos, sweep, results, films)
+        summary["provenance"] = provenance
         summary["run"] = {"executor": config.executor.kind, "workers": getattr(pool, "workers", None),
                           "rollouts": len(sweep.rollouts), "tasks": len(tasks),
                           "ik_references_reused": sum(r["ik_reused"] for r in results.values()),
@@ -446,7 +455,15 @@ def run_stress(config: StressConfig, *, executor: Executor | None = None, bar: C
                           "load_average": [round(load_start[0], 2), round(os.getloadavg()[0], 2)]}
         folder.write_text("stress.json", json.dumps(summary, indent=1) + "\n")
         html = write_stress_page(folder, summary)
-    return StressResult(summary=summary, out=folder.out, html=html)
+    return StressResult(summary=summary, out=folder.out, html=html, cases=_cases(config, sweep, results))
+
+
+def _cases(config: StressConfig, sweep: _Sweep, results: dict[int, dict]) -> list[SceneCases]:
+    """Each (axis, level, method)'s scenes, named ``scene_XX[AXIS=LEVEL]``."""
+    return [SceneCases(config.skill, method, [results[sweep.rollouts[key]]["report"]
+                                              for key in sweep.cells[(axis.name, i, method)]],
+                       variant=f"{axis.name}={level_name(level)}")
+            for axis, levels in config.sweep() for i, level in enumerate(levels) for method in config.methods]
 
 
 def _scene_json(k: int, seed: int, outcome: StressOutcome, conditions: Conditions) -> str:
@@ -489,7 +506,7 @@ def _run(pool: Executor, tasks, sweep: _Sweep, config: StressConfig, staging: Pa
 
 def _slim(report: dict[str, Any]) -> dict[str, Any]:
     """What the summary reads of a report (its checks), not its figures."""
-    return {"success": report["success"], "checks": report.get("checks", [])}
+    return {"success": report["success"], "checks": report.get("checks", []), "robot": report.get("robot")}
 
 
 def _first_failure(config: StressConfig, sweep: _Sweep, results: dict[int, dict], axis: str,

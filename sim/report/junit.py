@@ -53,6 +53,8 @@ class SceneCases:
         reports: one report per scene.
         seconds: the wall time of each scene's rollout (``None``: unknown, written as 0).
         scenes: each report's scene number (default 0, 1, ...): the case is named ``scene_XX``.
+        variant: the conditions the scenes ran under, in the case's name as pytest writes a
+            parameter: ``scene_XX[mid_move=0.05]`` (``mccb stress``'s axis and level; ``None``: none).
     """
 
     skill: str
@@ -60,6 +62,7 @@ class SceneCases:
     reports: Sequence[Mapping[str, Any]]
     seconds: Sequence[float] | None = None
     scenes: Sequence[int] | None = None
+    variant: str | None = None
 
 
 def classname(skill: str, method: str, robot: str) -> str:
@@ -126,7 +129,8 @@ def junit_xml(cells: Sequence[SceneCases], *, suite: str, properties: Mapping[st
         seconds = [None] * len(cell.reports) if cell.seconds is None else list(cell.seconds)
         for k, report, t in zip(numbers, cell.reports, seconds):
             cls = classname(cell.skill, cell.method, report.get("robot") or "embedded")
-            failures += _case(testsuite, cls, Path(scene_files(int(k))["json"]).stem, t, report)
+            name = Path(scene_files(int(k))["json"]).stem + ("" if cell.variant is None else f"[{cell.variant}]")
+            failures += _case(testsuite, cls, name, t, report)
             tests += 1
             total += t or 0.0
     stamp = timestamp or datetime.now(timezone.utc)
