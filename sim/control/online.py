@@ -46,8 +46,10 @@ from sim.exceptions import SimInputError
 
 __all__ = ["smoothstep", "SwitchedPath", "ReplanningController", "Replan", "DEFAULT_BLEND_S"]
 
-#: Seconds over which a new plan is joined to the commanded path.
-DEFAULT_BLEND_S = 0.2
+#: Seconds over which a new plan is joined. Measured with a 5 cm mid-motion move in 20 scenes per skill
+#: (``scripts/bench_stress.py --goal``): over 0.2 s, 7 of 20 pushing re-plans asked up to 2.2x Franka's
+#: joint acceleration; over 0.5 s the largest of the 60 is 0.93x, and every scene still passes.
+DEFAULT_BLEND_S = 0.5
 
 
 def smoothstep(sigma: np.ndarray | float) -> np.ndarray | float:
