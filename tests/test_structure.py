@@ -64,6 +64,8 @@ DEFERRED: dict[tuple[str, str], str] = {
     ("sim.commands.run", "sim.report.junit"): _HELP,
     ("sim.commands.stress", "sim.jobs.axes"): _HELP,
     ("sim.commands.stress", "sim.jobs.stress"): _HELP,
+    ("sim.commands.stress", "sim.jobs.regression"): _HELP,
+    ("sim.commands.stress", "sim.report.junit"): _HELP,
     ("sim.commands.stress", "sim.report.stress"): _HELP,
     ("sim.commands.scene", "sim.jobs.demonstrations"): _HELP,
     ("sim.commands.scene", "sim.jobs.planning"): _HELP,
