@@ -45,7 +45,10 @@ from typing import Sequence
 import mujoco
 import imageio_ffmpeg
 import numpy as np
-from mujoco.rendering.classic import gl_context
+try:
+    from mujoco.rendering.classic import gl_context
+except ImportError:  # mujoco 3.3 (the lowest pyproject.toml allows) has the module at mujoco.gl_context
+    from mujoco import gl_context
 from PIL import Image, ImageDraw, ImageFont
 
 from mccb.output import no_space
@@ -202,7 +205,10 @@ name = sys.argv[1]
 if name in ("egl", "osmesa"):
     os.environ["PYOPENGL_PLATFORM"] = name
 import mujoco
-from mujoco.rendering.classic import gl_context
+try:
+    from mujoco.rendering.classic import gl_context
+except ImportError:
+    from mujoco import gl_context
 if name == "egl":
     from mujoco.egl import GLContext
     gl_context.GLContext = GLContext
@@ -508,7 +514,13 @@ class VideoRenderer:
                 code = getattr(getattr(self, "_ffmpeg", None), "returncode", 0)
                 if code:
                     raise _encoder_error(self.path, OSError(f"ffmpeg exited with status {code}"))
-                check_mp4(self.path)
+                try:
+                    check_mp4(self.path)
+                except SimError as exc:
+                    # with imageio-ffmpeg 0.5 (its ffmpeg) a disk that fills up gives no failed exit status
+                    # above, only a file cut short (no moov box): the full disk shows here
+                    full = _encoder_error(self.path, exc)
+                    raise (full if isinstance(full, OSError) else exc) from None
         finally:
             if self.renderer is not None:
                 self.renderer.close()
