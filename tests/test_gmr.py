@@ -8,6 +8,9 @@ from scipy.stats import multivariate_normal
 
 from mccb.gmr import GaussianMixtureRegression
 
+#: numpy >= 2 names it trapezoid; numpy 1.26 (the lowest pyproject.toml allows) only trapz
+trapezoid = getattr(np, "trapezoid", None) or np.trapz
+
 
 def _data(seed=0):
     rng = np.random.default_rng(seed)
@@ -30,7 +33,7 @@ def test_conditional_mean_matches_numerical_integration_of_the_joint_density():
     ygrid = np.linspace(-6, 6, 20001)
     for i, tq in enumerate([0.1, 0.37, 0.8]):
         p = _joint_pdf(gmr, tq, ygrid)
-        expected = np.trapezoid(ygrid * p, ygrid) / np.trapezoid(p, ygrid)
+        expected = trapezoid(ygrid * p, ygrid) / trapezoid(p, ygrid)
         assert pred.mean[i, 0] == pytest.approx(expected, abs=1e-6)
 
 
@@ -40,9 +43,9 @@ def test_single_component_variance_is_the_exact_conditional_variance():
     pred = gmr.predict(np.array([0.5]))
     ygrid = np.linspace(-8, 8, 40001)
     p = _joint_pdf(gmr, 0.5, ygrid)
-    p /= np.trapezoid(p, ygrid)
-    mean = np.trapezoid(ygrid * p, ygrid)
-    var = np.trapezoid((ygrid - mean) ** 2 * p, ygrid)
+    p /= trapezoid(p, ygrid)
+    mean = trapezoid(ygrid * p, ygrid)
+    var = trapezoid((ygrid - mean) ** 2 * p, ygrid)
     assert pred.covariance[0, 0, 0] == pytest.approx(var, rel=1e-5)
 
 
