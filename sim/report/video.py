@@ -45,10 +45,7 @@ from typing import Sequence
 import mujoco
 import imageio_ffmpeg
 import numpy as np
-try:
-    from mujoco.rendering.classic import gl_context
-except ImportError:  # mujoco 3.3 (the lowest pyproject.toml allows) has the module at mujoco.gl_context
-    from mujoco import gl_context
+from mujoco.rendering.classic import gl_context
 from PIL import Image, ImageDraw, ImageFont
 
 from mccb.output import no_space
@@ -205,10 +202,7 @@ name = sys.argv[1]
 if name in ("egl", "osmesa"):
     os.environ["PYOPENGL_PLATFORM"] = name
 import mujoco
-try:
-    from mujoco.rendering.classic import gl_context
-except ImportError:
-    from mujoco import gl_context
+from mujoco.rendering.classic import gl_context
 if name == "egl":
     from mujoco.egl import GLContext
     gl_context.GLContext = GLContext
