@@ -36,7 +36,6 @@ True
 from __future__ import annotations
 
 import contextlib
-import copy
 import math
 from dataclasses import dataclass
 from typing import Iterator
@@ -106,9 +105,10 @@ def _set_constants(scene: Scene) -> None:
     scaling reads them: with them stale, a picked magnet of twice the mass made the rollout diverge),
     keeping the state (``mj_setConst`` computes in the data)."""
     m, d = scene.model, scene.data
-    # computed in a copy of the data, the same state (mujoco.mj_copyData, which MuJoCo 3.3 does not bind,
-    # is not needed): the scene's data is left as it was
-    mujoco.mj_setConst(m, copy.copy(d))
+    state = mujoco.MjData(m)
+    mujoco.mj_copyData(state, m, d)
+    mujoco.mj_setConst(m, d)
+    mujoco.mj_copyData(d, m, state)
 
 
 def _prop_bodies(scene: Scene) -> np.ndarray:
