@@ -508,7 +508,13 @@ class VideoRenderer:
                 code = getattr(getattr(self, "_ffmpeg", None), "returncode", 0)
                 if code:
                     raise _encoder_error(self.path, OSError(f"ffmpeg exited with status {code}"))
-                check_mp4(self.path)
+                try:
+                    check_mp4(self.path)
+                except SimError as exc:
+                    # with imageio-ffmpeg 0.5 (its ffmpeg) a disk that fills up gives no failed exit status
+                    # above, only a file cut short (no moov box): the full disk shows here
+                    full = _encoder_error(self.path, exc)
+                    raise (full if isinstance(full, OSError) else exc) from None
         finally:
             if self.renderer is not None:
                 self.renderer.close()
