@@ -83,6 +83,26 @@ def synthetic_demos():
 # --- sim fixtures (tests/test_sim_*.py) -------------------------------------------------
 
 
+@pytest.fixture
+def tmpfs(tmp_path):
+    """``tmpfs(size)``: a fresh file system of ``size`` (e.g. ``"16k"``) mounted in ``tmp_path``, the way a
+    nearly full disk behaves; unmounted after the test."""
+    import subprocess
+
+    mounted = []
+
+    def mount(size: str) -> Path:
+        mnt = tmp_path / f"tmpfs{len(mounted)}"
+        mnt.mkdir()
+        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)], check=True)
+        mounted.append(mnt)
+        return mnt
+
+    yield mount
+    for mnt in reversed(mounted):
+        subprocess.run(["umount", str(mnt)], check=True)
+
+
 @pytest.fixture(scope="session")
 def sim_rail_dir(rail_dir: Path) -> Path:
     """The RAIL data folder for the simulator's tests (the same as :func:`rail_dir`)."""

@@ -228,13 +228,9 @@ def test_forked_workers_that_outlive_the_run_do_not_keep_its_lock(tmp_path):
 # --- a full disk ---------------------------------------------------------------------------------
 
 @pytest.fixture
-def small_disk(tmp_path):
+def small_disk(tmpfs):
     """A 16 KiB file system (tmpfs), the way a nearly full disk behaves."""
-    mnt = tmp_path / "small"
-    mnt.mkdir()
-    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=16k", "tmpfs", str(mnt)], check=True)
-    yield mnt
-    subprocess.run(["umount", str(mnt)], check=True)
+    return tmpfs("16k")
 
 
 def test_a_full_disk_says_so_names_the_file_and_leaves_nothing_partial(small_disk):

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 
 import numpy as np
 import pytest
@@ -110,13 +109,9 @@ def test_a_truncated_video_is_refused(tmp_path):
 
 
 @pytest.fixture
-def small_disk(tmp_path):
+def small_disk(tmpfs):
     """A 48 KiB file system (tmpfs): a video and a report do not fit."""
-    mnt = tmp_path / "small"
-    mnt.mkdir()
-    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=48k", "tmpfs", str(mnt)], check=True)
-    yield mnt
-    subprocess.run(["umount", str(mnt)], check=True)
+    return tmpfs("48k")
 
 
 def test_filming_onto_a_full_disk_exits_2_and_keeps_no_video_nor_report(tmp_path, small_disk, capsys):
