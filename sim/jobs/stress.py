@@ -48,7 +48,6 @@ every task (3.5 MB for the default ensemble).
 
 from __future__ import annotations
 
-import importlib.metadata
 import json
 import math
 import os
@@ -65,6 +64,7 @@ import numpy as np
 from mccb.methods import METHODS, fit_methods, make_method
 from mccb.output import RunFolder
 from mccb.parallel import Executor, ExecutorSpec
+from mccb.provenance import distribution_versions
 from mccb.replanning import can_replan, plans_as_reproduce, replanner
 from mccb.threads import single_threaded
 from mccb.validation import check_positive_int
@@ -376,16 +376,10 @@ def _tasks(config: StressConfig, demos: DemonstrationSet, sweep: _Sweep) -> list
              [i for _, i in members]) for (method, k, conditions), members in groups.items()]
 
 
-def _versions() -> dict[str, str]:
+def _versions() -> dict[str, str | None]:
     """The versions of what the results depend on (the provenance recorded with them)."""
-    out = {"python": platform.python_version()}
-    for dist in ("mccb", "numpy", "scipy", "scikit-learn", "mujoco", "mink", "dm_control", "daqp",
-                 "movement_primitives"):
-        try:
-            out[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            out[dist] = None
-    return out
+    return {"python": platform.python_version(), **distribution_versions(
+        ("mccb", "numpy", "scipy", "scikit-learn", "mujoco", "mink", "dm_control", "daqp", "movement_primitives"))}
 
 
 @dataclass
